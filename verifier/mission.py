@@ -509,11 +509,11 @@ class _Parser:
     def _start(self, rec: _Record) -> None:
         if self.open is None:
             raise rec.error("Start before any Phase")
+        if self.open["tasks"]:
+            raise rec.error(f"Start after the Tasks of phase {self.open['number']}")
         if self.open["start"] is not None:
             raise rec.error(f"second Start in phase {self.open['number']} "
                             f"(first at line {self.open['start'].line})")
-        if self.open["tasks"]:
-            raise rec.error(f"Start after the Tasks of phase {self.open['number']}")
         rec.expect((6, 10, 13, 15), "Start")
         pose = rec.pose()
         payload = rec.payload(6) if len(rec.fields) >= 10 else None

@@ -272,6 +272,8 @@ def _check_matrices(first, between, last) -> tuple[np.ndarray, np.ndarray, np.nd
     last = np.asarray(last, dtype=float)
     between = np.array(between, dtype=float)
     n = first.shape[0]
+    if n == 0 and between.size == 0:
+        between = between.reshape(0, 0)
     if first.ndim != 1 or last.shape != (n,) or between.shape != (n, n):
         raise ValueError("held_karp: first and last must have length n and between shape (n, n)")
     if n > MAX_PHASES:
