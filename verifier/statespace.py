@@ -1,0 +1,322 @@
+"""Compact state encoding and vectorised state indexes for explicit search.
+
+Idea
+----
+A state of a product of ``k`` components is a vector of local state indices.
+:class:`Layout` packs it into ``W`` signed 64-bit words by mixed radix: the
+components are grouped greedily into words whose radix product stays below
+2^62, and a component's value is ``(word // stride) % size``.  There is no
+width limit: 70 components need two words, 700 need twenty.  When one word
+suffices the key *is* a dense index into the full product space.
+
+A *state index* maps keys to consecutive state ids (0, 1, 2, ... in the order
+of insertion, which is BFS order for the explorer) and answers batched
+``insert`` and ``lookup`` calls without a Python loop per state:
+
+* :class:`DenseIndex` - one word and a product space of at most
+  ``DENSE_LIMIT`` slots: an ``int32`` array over the whole space (fastest;
+  engine-notes: about 1.2M states/s end to end for the search using it).
+* :class:`HashIndex` - any number of words: open addressing with linear
+  probing in an ``int32`` table of ids, load factor at most 1/2, keys kept in
+  an id-ordered array.  Batches are inserted by rounds of vectorised probing;
+  slot conflicts inside a batch are settled by a write race (every contender
+  writes a marker, the one read back wins, the others keep probing and see
+  the winner's key).  Keys are always compared whole, so a hash collision can
+  cost time but never merge two different states.
+
+Both assign new ids in order of the winning position in the batch, and report
+which batch entries were new.  Limitations: ids are ``int32`` (at most
+2^31 - 1 states); the hash table doubles when half full, so its peak memory
+is 8 bytes a state for the table plus 8W for the keys.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Layout", "DenseIndex", "HashIndex", "make_index", "Growable", "DENSE_LIMIT"]
+
+DENSE_LIMIT = 1 << 27  # slots (512 MiB of int32) for the dense index
+_WORD_CAP = 1 << 62
+MAX_STATES = (1 << 31) - 2
+
+
+class Growable:
+    """An append-only numpy array with amortised doubling (rows of fixed shape)."""
+
+    __slots__ = ("_buf", "_n")
+
+    def __init__(self, row_shape: tuple[int, ...], dtype, capacity: int = 1024):
+        self._buf = np.empty((max(capacity, 16),) + tuple(row_shape), dtype=dtype)
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(self, rows: np.ndarray) -> None:
+        m = rows.shape[0]
+        if m == 0:
+            return
+        need = self._n + m
+        if need > self._buf.shape[0]:
+            cap = self._buf.shape[0]
+            while cap < need:
+                cap *= 2
+            new = np.empty((cap,) + self._buf.shape[1:], dtype=self._buf.dtype)
+            new[: self._n] = self._buf[: self._n]
+            self._buf = new
+        self._buf[self._n : need] = rows
+        self._n = need
+
+    def view(self) -> np.ndarray:
+        return self._buf[: self._n]
+
+    @property
+    def nbytes(self) -> int:
+        return self._buf.nbytes
+
+    def trim(self) -> np.ndarray:
+        """Return a compact copy and release the slack."""
+        out = self._buf[: self._n].copy()
+        self._buf = out
+        return out
+
+
+class Layout:
+    """Mixed-radix packing of ``k`` local states into ``n_words`` int64 words.
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        Number of states of each component (each at least 1).
+    """
+
+    def __init__(self, sizes):
+        sizes = [max(int(s), 1) for s in sizes]
+        self.sizes = np.array(sizes, dtype=np.int64)
+        self.k = len(sizes)
+        word = np.zeros(self.k, dtype=np.int64)
+        stride = np.ones(self.k, dtype=np.int64)
+        w, cap = 0, 1
+        for c, n in enumerate(sizes):
+            if n >= _WORD_CAP:
+                raise ValueError("component too large to encode")
+            if cap * n >= _WORD_CAP:
+                w, cap = w + 1, 1
+            word[c], stride[c] = w, cap
+            cap *= n
+        self.word = word
+        self.stride = stride
+        self.n_words = int(w + 1) if self.k else 1
+        self.space = int(np.prod([float(s) for s in sizes])) if self.k else 1
+        self.space_exact = cap if self.n_words == 1 else None
+        self._groups = [np.flatnonzero(word == i) for i in range(self.n_words)]
+
+    def encode(self, local: np.ndarray) -> np.ndarray:
+        """Keys, shape ``(n, n_words)`` int64, of local-state rows ``(n, k)``."""
+        n = local.shape[0]
+        keys = np.zeros((n, self.n_words), dtype=np.int64)
+        for w, comps in enumerate(self._groups):
+            if comps.size:
+                keys[:, w] = local[:, comps].astype(np.int64) @ self.stride[comps]
+        return keys
+
+    def decode(self, keys: np.ndarray, dtype=np.int32) -> np.ndarray:
+        """Local-state rows ``(n, k)`` of keys ``(n, n_words)``."""
+        out = np.empty((keys.shape[0], self.k), dtype=dtype)
+        for c in range(self.k):
+            out[:, c] = (keys[:, self.word[c]] // self.stride[c]) % self.sizes[c]
+        return out
+
+
+def _hash(keys: np.ndarray) -> np.ndarray:
+    """64-bit mix of multiword keys (splitmix64 finaliser per word)."""
+    k = keys.view(np.uint64)
+    h = np.full(k.shape[0], 0x9E3779B97F4A7C15, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        for w in range(k.shape[1]):
+            h ^= k[:, w]
+            h ^= h >> np.uint64(30)
+            h *= np.uint64(0xBF58476D1CE4E5B9)
+            h ^= h >> np.uint64(27)
+            h *= np.uint64(0x94D049BB133111EB)
+            h ^= h >> np.uint64(31)
+    return h
+
+
+class DenseIndex:
+    """State index over a one-word key space of at most :data:`DENSE_LIMIT` slots."""
+
+    def __init__(self, space: int):
+        self._map = np.full(space, -1, dtype=np.int32)
+        self._keys = Growable((1,), np.int64)
+
+    @property
+    def size(self) -> int:
+        return len(self._keys)
+
+    @property
+    def keys(self) -> np.ndarray:
+        return self._keys.view()
+
+    @property
+    def nbytes(self) -> int:
+        return self._map.nbytes + self._keys.nbytes
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        return self._map[keys[:, 0]]
+
+    def insert(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = keys[:, 0]
+        ids = self._map[k]
+        new = ids < 0
+        is_new = np.zeros(k.shape[0], dtype=bool)
+        if not new.any():
+            return ids, is_new
+        pos = np.flatnonzero(new)
+        kn = k[pos]
+        marker = -2 - np.arange(kn.shape[0], dtype=np.int32)
+        self._map[kn] = marker
+        win = self._map[kn] == marker
+        nw = int(np.count_nonzero(win))
+        if self.size + nw > MAX_STATES:
+            raise OverflowError("more than 2^31 states")
+        self._map[kn[win]] = np.arange(self.size, self.size + nw, dtype=np.int32)
+        ids[pos] = self._map[kn]
+        is_new[pos[win]] = True
+        self._keys.append(kn[win, None])
+        return ids, is_new
+
+
+class HashIndex:
+    """State index for keys of any width: vectorised open addressing."""
+
+    def __init__(self, n_words: int, capacity: int = 1 << 16):
+        cap = 1 << max(4, int(capacity - 1).bit_length())
+        self.n_words = n_words
+        self._table = np.full(cap, -1, dtype=np.int32)
+        self._keys = Growable((n_words,), np.int64)
+
+    @property
+    def size(self) -> int:
+        return len(self._keys)
+
+    @property
+    def keys(self) -> np.ndarray:
+        return self._keys.view()
+
+    @property
+    def nbytes(self) -> int:
+        return self._table.nbytes + self._keys.nbytes
+
+    def _grow(self, need: int) -> None:
+        cap = self._table.shape[0]
+        if need * 2 <= cap:
+            return
+        while need * 2 > cap:
+            cap *= 2
+        self._table = np.full(cap, -1, dtype=np.int32)
+        self._place(np.arange(self.size, dtype=np.int32))
+
+    def _place(self, ids: np.ndarray) -> None:
+        """Put known-distinct stored ids into the table."""
+        mask = np.uint64(self._table.shape[0] - 1)
+        slot = (_hash(self.keys[ids]) & mask).astype(np.int64)
+        todo = np.arange(ids.shape[0])
+        while todo.size:
+            s = slot[todo]
+            free = self._table[s] == -1
+            cand = todo[free]
+            self._table[slot[cand]] = ids[cand]
+            won = np.zeros(todo.shape[0], dtype=bool)
+            won[free] = self._table[slot[cand]] == ids[cand]
+            todo = todo[~won]
+            slot[todo] = (slot[todo] + 1) & int(mask)
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        n = keys.shape[0]
+        out = np.full(n, -1, dtype=np.int32)
+        if n == 0:
+            return out
+        mask = self._table.shape[0] - 1
+        slot = (_hash(keys) & np.uint64(mask)).astype(np.int64)
+        todo = np.arange(n)
+        stored = self.keys
+        while todo.size:
+            t = self._table[slot[todo]]
+            occ = t >= 0
+            hit = np.zeros(todo.shape[0], dtype=bool)
+            if occ.any():
+                hit[occ] = (stored[t[occ]] == keys[todo[occ]]).all(axis=1)
+            out[todo[hit]] = t[hit]
+            keep = occ & ~hit
+            todo = todo[keep]
+            slot[todo] = (slot[todo] + 1) & mask
+        return out
+
+    def insert(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = keys.shape[0]
+        ids = np.full(n, -1, dtype=np.int32)
+        is_new = np.zeros(n, dtype=bool)
+        if n == 0:
+            return ids, is_new
+        if self.size + n > MAX_STATES:
+            raise OverflowError("more than 2^31 states")
+        self._grow(self.size + n)
+        table = self._table
+        mask = table.shape[0] - 1
+        slot = (_hash(keys) & np.uint64(mask)).astype(np.int64)
+        stored = self.keys
+        dup_of = np.full(n, -1, dtype=np.int64)
+        winner = np.zeros(n, dtype=bool)
+        todo = np.arange(n)
+        while todo.size:
+            t = table[slot[todo]]
+            resolved = np.zeros(todo.shape[0], dtype=bool)
+            # slot holds a stored state
+            occ = t >= 0
+            if occ.any():
+                i = np.flatnonzero(occ)
+                eq = (stored[t[i]] == keys[todo[i]]).all(axis=1)
+                ids[todo[i[eq]]] = t[i[eq]]
+                resolved[i[eq]] = True
+            # slot holds a marker of this batch (a winner of an earlier round)
+            mk = t <= -2
+            if mk.any():
+                i = np.flatnonzero(mk)
+                other = -2 - t[i].astype(np.int64)
+                eq = (keys[other] == keys[todo[i]]).all(axis=1)
+                dup_of[todo[i[eq]]] = other[eq]
+                resolved[i[eq]] = True
+            # empty slot: race for it
+            emp = t == -1
+            if emp.any():
+                i = np.flatnonzero(emp)
+                p = todo[i]
+                marker = (-2 - p).astype(np.int32)
+                table[slot[p]] = marker
+                won = table[slot[p]] == marker
+                winner[p[won]] = True
+                resolved[i[won]] = True
+            # losers of a race stay on their slot (they will compare with the winner);
+            # mismatches move on
+            move = ~resolved & ~emp
+            adv = todo[move]
+            slot[adv] = (slot[adv] + 1) & mask
+            todo = todo[~resolved]
+        wpos = np.flatnonzero(winner)
+        new_ids = np.arange(self.size, self.size + wpos.shape[0], dtype=np.int32)
+        table[slot[wpos]] = new_ids
+        ids[wpos] = new_ids
+        d = np.flatnonzero(dup_of >= 0)
+        ids[d] = ids[dup_of[d]]
+        is_new[wpos] = True
+        self._keys.append(keys[wpos])
+        return ids, is_new
+
+
+def make_index(layout: Layout, *, dense_limit: int = DENSE_LIMIT):
+    """The fastest index that fits ``layout``."""
+    if layout.n_words == 1 and layout.space_exact is not None and layout.space_exact <= dense_limit:
+        return DenseIndex(layout.space_exact)
+    return HashIndex(layout.n_words)
