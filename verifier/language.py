@@ -75,6 +75,7 @@ def _check(a, b, *, both: bool, marked: bool, limits, progress) -> Result:
     s, kind, j, mon = min(cand, key=lambda t: t[0])
     trace = space.trace(s)
     row = space.local[s]
+    sides = {"first": [x.name for x in a], "second": [x.name for x in b]}
     if kind == "language":
         ev = sp.events[j].name
         dis = [c for c in mon.b if sp.column_of(j, c)[row[c]] < 0]
@@ -90,6 +91,7 @@ def _check(a, b, *, both: bool, marked: bool, limits, progress) -> Result:
                 f"after {len(trace)} events the {side} side can execute '{ev}' but '{comp.name}' "
                 f"(in state '{comp.states[int(row[dis[0]])]}') on the other side cannot"
             ),
+            extra=sides,
         )
     else:
         ua = [sp.components[c].name for c in range(na) if not sp.components[c].marked[row[c]]]
@@ -98,7 +100,7 @@ def _check(a, b, *, both: bool, marked: bool, limits, progress) -> Result:
             "marking",
             trace,
             message=f"after {len(trace)} events the string is marked on one side only",
-            extra={"unmarked_first": ua, "unmarked_second": ub},
+            extra={**sides, "unmarked_first": ua, "unmarked_second": ub},
         )
     return Result(Verdict.FAIL, space.n_states, space.n_transitions, seconds, cex)
 
