@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -262,7 +263,7 @@ def test_replanning_hand_checked_case_drops_phases():
     r = replan(m, at, 22.0, UNIT, done=())
     assert r.order == (1, 2, 3, 4) and r.dropped == () and r.energy == pytest.approx(22.0)
     # a reserve counts against the battery
-    r = replan(m, at, 22.0, Consumption(**{**UNIT.__dict__, "reserve": 1.0}), done=())
+    r = replan(m, at, 22.0, dataclasses.replace(UNIT, reserve=1.0), done=())
     assert r.order == (1, 2, 3) and r.dropped == (4,)
     # just enough to finish F1 and go home
     r = replan(m, at, 4.0, UNIT, done=())
