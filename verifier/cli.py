@@ -51,3 +51,7 @@ def _register():
 
 
 _register()
+
+
+if __name__ == "__main__":  # python -m verifier.cli
+    main()
