@@ -44,6 +44,14 @@ def parse_xml(path: str | Path, data: bytes | None = None) -> etree._ElementTree
             data = Path(path).read_bytes()
         except OSError as exc:
             raise ModelError(f"cannot read file: {exc.strerror}", file=path) from None
+    for marker in (b"<!DOCTYPE", b"<!ENTITY"):
+        pos = data.find(marker)
+        if pos >= 0:
+            raise ModelError(
+                "the document declares a DTD or entities (<!DOCTYPE/<!ENTITY); they are refused for safety",
+                file=path,
+                line=data.count(b"\n", 0, pos) + 1,
+            )
     try:
         tree = etree.fromstring(data, _parser()).getroottree()
     except etree.XMLSyntaxError as exc:
