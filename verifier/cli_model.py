@@ -247,6 +247,7 @@ def synth_cmd(model, output, name, as_json, limit_states, timeout, quiet, states
     doc = {
         "model": str(model),
         "K": [res.k_states, res.k_transitions],
+        "K_complete": res.k_complete,
         "supervisor": None if res.supervisor is None else [res.states, res.transitions],
         "controllable": res.controllable,
         "nonblocking": res.nonblocking,
@@ -269,7 +270,8 @@ def synth_cmd(model, output, name, as_json, limit_states, timeout, quiet, states
     else:
         click.echo(
             f"K = G || E: {res.k_states:,} states, {res.k_transitions:,} transitions "
-            f"({'controllable' if res.controllable else 'not controllable'}, {'nonblocking' if res.nonblocking else 'blocking'})\n"
+            f"({'controllable' if res.controllable else 'not controllable'}, "
+            f"{ {True: 'nonblocking', False: 'blocking', None: 'explored up to the controllability violations'}[res.nonblocking] })\n"
             f"supC: {res.states:,} states, {res.transitions:,} transitions, {res.rounds} round(s), {res.seconds:.2f} s\n"
             f"wrote {output}"
         )

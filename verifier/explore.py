@@ -237,6 +237,7 @@ def explore(
     predicate: Callable[[np.ndarray], np.ndarray] | None = None,
     stop_at_violation: bool = False,
     record_edges: bool = False,
+    expand_violating: bool = True,
     admit: Callable[[np.ndarray], np.ndarray] | None = None,
     limits: Limits = NO_LIMITS,
     max_states: int | None = None,
@@ -260,6 +261,10 @@ def explore(
         the state counts are complete.
     record_edges : bool
         Keep ``(src, event, dst)`` of every transition.
+    expand_violating : bool
+        If False, states with a monitor hit are recorded but not expanded
+        (synthesis removes them anyway, and what is reachable only through
+        them cannot survive); the counts then cover the expanded part only.
     admit : callable, optional
         ``admit(keys) -> bool mask``; successors outside it are not explored
         (nor counted as transitions).  The initial state must be admitted.
@@ -310,35 +315,13 @@ def explore(
             L = space.local[a:b]
             K = index.keys[a:b]
             fid = np.arange(a, b, dtype=np.int32)
-            for j in range(n_events):
-                parts = sp.participants[j]
-                cols = sp.columns[j]
-                mons = mon_by_event.get(j)
-                if not mons:
-                    o, nx = _gather(L, None, parts[0], cols[0])
-                    rows = np.flatnonzero(nx >= 0)
-                    if rows.size == 0:
-                        continue
-                    olds, nxs = [o[rows]], [nx[rows]]
-                    for p, col in zip(parts[1:], cols[1:]):
-                        o, nx = _gather(L, rows, p, col)
-                        ok = nx >= 0
-                        if not ok.all():
-                            rows, o, nx = rows[ok], o[ok], nx[ok]
-                            olds = [x[ok] for x in olds]
-                            nxs = [x[ok] for x in nxs]
-                            if rows.size == 0:
-                                break
-                        olds.append(o)
-                        nxs.append(nx)
-                    if rows.size == 0:
-                        continue
-                else:
-                    gathered = [_gather(L, None, p, col) for p, col in zip(parts, cols)]
-                    en = {int(p): g[1] >= 0 for p, g in zip(parts, gathered)}
-                    joint = np.ones(b - a, dtype=bool)
-                    for m in en.values():
-                        joint &= m
+            base = None  # frontier rows to expand (None: all of them)
+            segs: list = []  # (event, rows, new local values per participant) of this chunk
+            seg_keys: list = []
+            if mon_by_event:
+                viol = np.zeros(b - a, dtype=bool)
+                for j, mons in mon_by_event.items():
+                    en = {int(p): col[L[:, p]] >= 0 for p, col in zip(sp.participants[j], sp.columns[j])}
                     for mi, m in mons:
                         ea = np.ones(b - a, dtype=bool)
                         for c in m.a:
@@ -346,17 +329,38 @@ def explore(
                         eb = np.ones(b - a, dtype=bool)
                         for c in m.b:
                             eb &= en[c]
-                        hit = np.flatnonzero(ea & ~eb)
-                        if hit.size:
+                        hit = ea & ~eb
+                        if hit.any():
+                            viol |= hit
+                            hit = np.flatnonzero(hit)
                             v_states.append(fid[hit])
                             v_events.append(np.full(hit.size, j, np.int32))
                             v_mons.append(np.full(hit.size, mi, np.int32))
                             found = True
-                    rows = np.flatnonzero(joint)
-                    if rows.size == 0:
-                        continue
-                    olds = [g[0][rows] for g in gathered]
-                    nxs = [g[1][rows] for g in gathered]
+                if not expand_violating and viol.any():
+                    base = np.flatnonzero(~viol)
+            for j in range(n_events):
+                parts = sp.participants[j]
+                cols = sp.columns[j]
+                o, nx = _gather(L, base, parts[0], cols[0])
+                ok = nx >= 0
+                rows = np.flatnonzero(ok) if base is None else base[ok]
+                if rows.size == 0:
+                    continue
+                olds, nxs = [o[ok]], [nx[ok]]
+                for p, col in zip(parts[1:], cols[1:]):
+                    o, nx = _gather(L, rows, p, col)
+                    ok = nx >= 0
+                    if not ok.all():
+                        rows, o, nx = rows[ok], o[ok], nx[ok]
+                        olds = [x[ok] for x in olds]
+                        nxs = [x[ok] for x in nxs]
+                        if rows.size == 0:
+                            break
+                    olds.append(o)
+                    nxs.append(nx)
+                if rows.size == 0:
+                    continue
                 sk = K[rows]
                 sk = sk.copy()
                 for p, o, nx in zip(parts, olds, nxs):
@@ -370,26 +374,47 @@ def explore(
                         nxs = [x[ok] for x in nxs]
                         if rows.size == 0:
                             continue
-                n_trans += rows.size
-                ids, new = index.insert(sk)
+                segs.append((j, rows, nxs))
+                seg_keys.append(sk)
+            if not segs:
+                segs = []
+                seg_keys = []
+            else:
+                # one batched insert per chunk (per-event inserts cost ~0.5 ms of numpy overhead each)
+                allk = seg_keys[0] if len(seg_keys) == 1 else np.concatenate(seg_keys)
+                ids, new = index.insert(allk)
+                n_trans += allk.shape[0]
                 if record_edges:
-                    e_src.append(fid[rows])
-                    e_ev.append(np.full(rows.size, j, ev_dtype))
+                    e_src.append(fid[np.concatenate([r for _, r, _ in segs])])
+                    e_ev.append(np.concatenate([np.full(r.size, j, ev_dtype) for j, r, _ in segs]))
                     e_dst.append(ids)
                 if new.any():
-                    nr = rows[new]
-                    Ln = L[nr].copy()
-                    for p, nx in zip(parts, nxs):
-                        Ln[:, p] = nx[new]
-                    first = index.size - nr.size
+                    first = index.size - int(np.count_nonzero(new))
+                    parts_new, par_new, ev_new = [], [], []
+                    off = 0
+                    for j, rows, nxs in segs:
+                        nw = new[off : off + rows.size]
+                        off += rows.size
+                        if not nw.any():
+                            continue
+                        nr = rows[nw]
+                        Ln = L[nr].copy()
+                        for p, nx in zip(sp.participants[j], nxs):
+                            Ln[:, p] = nx[nw]
+                        parts_new.append(Ln)
+                        par_new.append(fid[nr])
+                        ev_new.append(np.full(nr.size, j, np.int32))
+                    Ln = parts_new[0] if len(parts_new) == 1 else np.concatenate(parts_new)
                     space._local.append(Ln)
-                    space._parent.append(fid[nr])
-                    space._pevent.append(np.full(nr.size, j, np.int32))
+                    space._parent.append(np.concatenate(par_new))
+                    space._pevent.append(np.concatenate(ev_new))
                     if predicate is not None:
                         bad = np.flatnonzero(predicate(Ln))
                         if bad.size:
                             bad_chunks.append((first + bad).astype(np.int32))
                             found = True
+                segs = []
+                seg_keys = []
             stop = limits.exceeded(index.size)
             if stop:
                 break

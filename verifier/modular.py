@@ -91,7 +91,7 @@ def local_synthesis(spec: Automaton, plants: Sequence[Automaton], *, limits: Lim
         g_fig = (g.n_states, g.n_transitions)
     else:
         g_fig = (1, 0)
-    syn = supcon(loc, (spec,), name=f"S_{spec.name}", limits=limits)
+    syn = supcon(loc, (spec,), name=f"S_{spec.name}", full_k=True, limits=limits)
     return LocalSynthesis(spec, loc, g_fig, (syn.k_states, syn.k_transitions), syn)
 
 

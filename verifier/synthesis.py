@@ -57,11 +57,14 @@ class SynthesisResult:
     supervisor : Automaton or None
         The supervisor (kind SUPERVISOR); ``None`` if supC is empty.
     k_states, k_transitions : int
-        Size of the reachable product ``G || E`` (the automaton of K).
+        Size of the reachable product ``G || E`` (the automaton of K) when
+        ``k_complete``; otherwise of the part explored (states reachable
+        without passing through a state that violates controllability).
     controllable : bool
         Whether K itself is controllable with respect to G.
-    nonblocking : bool
-        Whether K itself is nonblocking (trim).
+    nonblocking : bool or None
+        Whether K itself is nonblocking (trim); None when K was not explored
+        whole (``full_k=False`` and K is not controllable).
     rounds : int
         Iterations of the fixpoint.
     complete : bool
@@ -73,11 +76,12 @@ class SynthesisResult:
     k_states: int
     k_transitions: int
     controllable: bool
-    nonblocking: bool
+    nonblocking: bool | None
     rounds: int
     seconds: float
     complete: bool = True
     reason: str | None = None
+    k_complete: bool = True
 
     @property
     def empty(self) -> bool:
@@ -94,7 +98,7 @@ class SynthesisResult:
     @property
     def equals_k(self) -> bool:
         """supC = K (nothing had to be removed)."""
-        return self.controllable and self.nonblocking
+        return bool(self.controllable and self.nonblocking)
 
 
 def forward_closure(space: StateSpace, keep: np.ndarray) -> np.ndarray:
@@ -128,6 +132,7 @@ def supcon(
     specs: Sequence[Automaton],
     *,
     name: str = "supC",
+    full_k: bool = False,
     limits: Limits = NO_LIMITS,
     progress: Callable[[Progress], None] | None = None,
 ) -> SynthesisResult:
@@ -141,6 +146,13 @@ def supcon(
         The components of E (specifications or supervisors).
     name : str
         Name of the supervisor automaton.
+    full_k : bool
+        Explore all of ``G || E`` (exact figures and nonblocking of K).  By
+        default the search does not expand states that violate
+        controllability: they are removed anyway, and a state reachable only
+        through them cannot be in the supervisor.  On the buffer line of
+        ``verifier bench`` (N = 8) this explores about a tenth of K's 8.4
+        million states.
 
     Returns
     -------
@@ -159,18 +171,27 @@ def supcon(
     t0 = time.monotonic()
     plants, specs = tuple(plants), tuple(specs)
     sp = SyncProduct(plants + specs)
-    space = explore(sp, monitors=uncontrollable_monitors(sp, len(plants)), record_edges=True, limits=limits, progress=progress, phase="synthesis")
+    space = explore(
+        sp,
+        monitors=uncontrollable_monitors(sp, len(plants)),
+        record_edges=True,
+        expand_violating=full_k,
+        limits=limits,
+        progress=progress,
+        phase="synthesis",
+    )
     if not space.complete:
         return SynthesisResult(None, space.n_states, space.n_transitions, False, False, 0, time.monotonic() - t0, False, space.stop_reason)
     n = space.n_states
     bad = np.zeros(n, dtype=bool)
     bad[space.violations[0]] = True
     controllable = not bad.any()
+    k_complete = full_k or controllable
     marked = space.marked()
     unc = [j for j, e in enumerate(sp.events) if e.uncontrollable]
     g_all = ReverseGraph(space)
     g_unc = ReverseGraph(space, unc) if unc else None
-    nonblocking = bool(backward(g_all, marked).all())
+    nonblocking = bool(backward(g_all, marked).all()) if k_complete else None
     rounds = 0
     while True:
         rounds += 1
@@ -182,7 +203,7 @@ def supcon(
             break
         bad |= blocking
     if bad[0]:
-        return SynthesisResult(None, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0)
+        return SynthesisResult(None, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0, k_complete=k_complete)
     keep = forward_closure(space, ~bad)
     sup = space.to_automaton(name=name, kind=ComponentKind.SUPERVISOR, keep=keep)
-    return SynthesisResult(sup, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0)
+    return SynthesisResult(sup, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0, k_complete=k_complete)
