@@ -1,0 +1,488 @@
+"""Property tests: the engine against the naive reference on random models.
+
+Every engine operation of issue 2 is compared with :mod:`tests.reference` (dict
+and set code that shares nothing with the numpy engine) on random
+deterministic automata and models from :mod:`tests.strategies`:
+
+* ``product``: reachable states, transitions, marked states, an isomorphism to
+  the reference product that respects the ``q1.q2...`` state names, and
+  language equivalence by ``check_equivalence``;
+* ``check_nonblocking``: verdict, number of blocking states, counterexample
+  length (= the reference's shortest) and kind;
+* ``check_controllability``: verdict, number of uncontrollable states,
+  counterexample length, the event and the disabling specification;
+* ``supcon``: emptiness, state and transition counts, isomorphism and
+  language equality with the reference fixpoint, the K figures and flags, and
+  the defining properties of the result (controllable, nonblocking, in K);
+* ``accessible`` / ``coaccessible`` / ``trim`` / ``restrict``;
+* ``check_inclusion`` / ``check_equivalence``: verdicts and counterexample
+  lengths;
+* ``check_invariant`` on random predicates: verdict, number of violating
+  states, counterexample length;
+* ``.wmod`` round trips.
+
+Every counterexample is replayed by :func:`verifier.trace.check_counterexample`.
+
+The state index of the search (dense, hashed, hashed with multi-word keys) is
+drawn per example: small models would otherwise only exercise the dense index.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
+
+import verifier.explore as explore_mod
+import verifier.statespace as statespace
+from verifier.automaton import MARKING, Automaton, ComponentKind, Event, EventKind, accessible, coaccessible, is_nonblocking_automaton, restrict, trim
+from verifier.controllability import check_controllability
+from verifier.invariant import check_invariant
+from verifier.language import check_equivalence, check_inclusion
+from verifier.model import Model
+from verifier.nonblocking import check_nonblocking
+from verifier.predicate import bind
+from verifier.product import product
+from verifier.result import Verdict
+from verifier.synthesis import supcon
+from verifier.trace import check_counterexample
+from verifier.wmod import read_wmod, wmod_bytes
+
+import reference as ref
+from strategies import EVENTS, POOL, automata, models, predicates, render
+
+SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+INDEX_MODES = ("dense", "hash", "multiword")
+
+
+@contextlib.contextmanager
+def index_mode(mode: str):
+    """Force the state index of :func:`verifier.explore.explore`.
+
+    ``hash``: the hash index even where the dense one fits; ``multiword``: keys
+    of several 64-bit words (the word capacity is lowered so that two 6-state
+    components fill a word), as the 70-component AUV model needs.
+    """
+    if mode == "dense":
+        yield
+    elif mode == "hash":
+        real = statespace.make_index
+        with mock.patch.object(explore_mod, "make_index", lambda layout: real(layout, dense_limit=0)):
+            yield
+    elif mode == "multiword":
+        with mock.patch.object(statespace, "_WORD_CAP", 37):
+            yield
+    else:  # pragma: no cover
+        raise ValueError(mode)
+
+
+modes = st.sampled_from(INDEX_MODES)
+
+
+def refs(components):
+    return [ref.from_automaton(a) for a in components]
+
+
+def state_name(s) -> str:
+    return ".".join(s) if isinstance(s, tuple) else s
+
+
+def as_automaton(r: dict, name: str, kind=ComponentKind.SPEC) -> Automaton:
+    """An engine automaton built from a reference dict (for the engine's own checks)."""
+    names = [state_name(s) for s in r["states"]]
+    return Automaton.from_transitions(
+        name,
+        kind,
+        [EVENTS[e] for e in r["events"]],
+        names,
+        state_name(r["initial"]),
+        [(state_name(s), e, state_name(t)) for (s, e), t in r["delta"].items()],
+        marked=[state_name(s) for s in r["marked"]],
+    )
+
+
+def renamed(a: Automaton, name: str) -> Automaton:
+    return Automaton(name, a.kind, a.events, a.states, a.initial, a.delta, a.marked)
+
+
+def confirm(cex, components, predicate=None):
+    ok = check_counterexample(cex, components, predicate=predicate)
+    assert ok, f"counterexample not confirmed: {ok.message}\n{cex}"
+
+
+def assert_matches_reference(eng: Automaton, r: dict):
+    """``eng`` is the reference automaton ``r`` up to the naming ``q1.q2...`` of tuples."""
+    assert eng.n_states == len(r["states"])
+    assert eng.n_transitions == ref.n_transitions(r)
+    assert int(np.count_nonzero(eng.marked)) == len(r["marked"])
+    assert set(eng.event_names) == set(r["events"])
+    er = ref.from_automaton(eng)
+    iso = ref.isomorphism(er, r)
+    assert iso is not None, "not isomorphic to the reference"
+    assert len(iso) == eng.n_states
+    for p, q in iso.items():
+        assert p == state_name(q), f"state {p} corresponds to reference state {q}"
+
+
+# -- product ------------------------------------------------------------------------
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(models(), modes)
+def test_product_matches_reference(m, mode):
+    comps = m.components
+    with index_mode(mode):
+        eng = product(comps)
+    r = ref.sync_product(refs(comps))
+    assert_matches_reference(eng, r)
+    assert eng.initial == 0 and eng.states[0] == state_name(r["initial"])
+    # alphabet: the union, in order of first appearance
+    first = []
+    for a in comps:
+        first += [e for e in a.event_names if e not in first]
+    assert eng.event_names == tuple(first)
+    assert eng.kind is ComponentKind.SPEC  # a model always has a specification
+    # the engine's own language check agrees that they are the same automaton
+    res = check_equivalence([eng], [as_automaton(r, "REF")])
+    assert res.verdict is Verdict.PASS, res.counterexample
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(models(specs=(0, 0), plants=(1, 4)))
+def test_product_of_plants_is_a_plant(m):
+    eng = product(m.plants)
+    assert eng.kind is ComponentKind.PLANT
+    assert_matches_reference(eng, ref.sync_product(refs(m.plants)))
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(models(), st.randoms(use_true_random=False))
+def test_product_is_independent_of_component_order(m, rnd):
+    """The product is commutative up to the order inside the state tuples."""
+    comps = list(m.components)
+    shuffled = comps[:]
+    rnd.shuffle(shuffled)
+    a, b = product(comps, name="P"), product(shuffled, name="Q")
+    assert (a.n_states, a.n_transitions) == (b.n_states, b.n_transitions)
+    assert check_equivalence([a], [b]).holds
+
+
+# -- nonblocking --------------------------------------------------------------------
+
+
+@settings(max_examples=120, **SETTINGS)
+@given(models(), modes)
+def test_nonblocking_matches_reference(m, mode):
+    comps = m.components
+    with index_mode(mode):
+        res = check_nonblocking(comps)
+    r = ref.sync_product(refs(comps))
+    blocking = ref.blocking_states(r)
+    assert (res.states, res.transitions) == (len(r["states"]), ref.n_transitions(r))
+    assert res.verdict is (Verdict.FAIL if blocking else Verdict.PASS)
+    if not blocking:
+        assert res.counterexample is None
+        return
+    cex = res.counterexample
+    assert res.details["blocking_states"] == len(blocking)
+    assert len(cex.trace) == ref.shortest(r, blocking)
+    final = tuple(cex.trace.final)
+    assert final in blocking
+    assert cex.kind == ("deadlock" if not ref.enabled(r, final) else "livelock")
+    confirm(cex, comps)
+
+
+# -- controllability ----------------------------------------------------------------
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(models(), modes)
+def test_controllability_matches_reference(m, mode):
+    with index_mode(mode):
+        res = check_controllability(m.plants, m.specs)
+    rp, rs = refs(m.plants), refs(m.specs)
+    r = ref.sync_product(rp + rs)
+    bad = ref.bad_states(rp, rs, r)
+    assert (res.states, res.transitions) == (len(r["states"]), ref.n_transitions(r))
+    assert res.verdict is (Verdict.FAIL if bad else Verdict.PASS)
+    if not bad:
+        return
+    cex = res.counterexample
+    assert res.details["uncontrollable_states"] == len(bad)
+    assert len(cex.trace) == ref.shortest(r, bad)
+    final = tuple(cex.trace.final)
+    assert final in bad and cex.event in bad[final]
+    spec_names = [a.name for a in m.specs]
+    assert cex.component in spec_names
+    assert cex.component_state == final[len(m.plants) + spec_names.index(cex.component)]
+    confirm(cex, m.components)
+
+
+# -- synthesis ----------------------------------------------------------------------
+
+
+@settings(max_examples=120, **SETTINGS)
+@given(models(), modes, st.booleans())
+def test_supcon_matches_reference(m, mode, full_k):
+    with index_mode(mode):
+        res = supcon(m.plants, m.specs, full_k=full_k)
+    rp, rs = refs(m.plants), refs(m.specs)
+    k = ref.sync_product(rp + rs)
+    expected = ref.supcon(rp, rs)
+    controllable = not ref.bad_states(rp, rs, k)
+    assert res.controllable == controllable
+    assert res.complete
+    # K is explored whole when asked to or when nothing violates controllability
+    assert res.k_complete == (full_k or controllable)
+    if res.k_complete:
+        assert (res.k_states, res.k_transitions) == (len(k["states"]), ref.n_transitions(k))
+        assert res.nonblocking == (not ref.blocking_states(k))
+    else:
+        assert res.nonblocking is None
+        assert res.k_states <= len(k["states"]) and res.k_transitions <= ref.n_transitions(k)
+    assert (res.supervisor is None) == (expected is None)
+    if expected is None:
+        assert res.empty and res.states == 0
+        return
+    sup = res.supervisor
+    assert sup.kind is ComponentKind.SUPERVISOR
+    assert_matches_reference(sup, expected)
+    assert check_equivalence([sup], [as_automaton(expected, "REF")]).holds
+    same_as_k = len(expected["states"]) == len(k["states"]) and ref.n_transitions(expected) == ref.n_transitions(k)
+    assert res.equals_k == same_as_k
+
+
+@settings(max_examples=50, **SETTINGS)
+@given(models())
+def test_supcon_result_has_the_defining_properties(m):
+    """supC is controllable w.r.t. G, nonblocking, and included in K (marked language too)."""
+    res = supcon(m.plants, m.specs)
+    assume(res.supervisor is not None)
+    sup = res.supervisor
+    c = check_controllability(m.plants, [sup])
+    assert c.holds, c.counterexample
+    assert check_nonblocking([sup]).holds
+    assert is_nonblocking_automaton(sup)
+    inc = check_inclusion([sup], list(m.components), marked=True)
+    assert inc.holds, inc.counterexample
+    # a supervisor restricts nothing more once applied: supC(G, S) = S
+    again = supcon(m.plants, [sup], name="again")
+    assert again.supervisor is not None and again.controllable and again.nonblocking
+    assert check_equivalence([again.supervisor], [sup]).holds
+
+
+# -- single-automaton operations ----------------------------------------------------
+
+
+@settings(max_examples=200, **SETTINGS)
+@given(automata(), st.data())
+def test_accessible_coaccessible_trim(a, data):
+    r = ref.from_automaton(a)
+    names = list(a.states)
+    acc = {names[i] for i in np.flatnonzero(accessible(a))}
+    co = {names[i] for i in np.flatnonzero(coaccessible(a))}
+    assert acc == ref.reachable(r)
+    assert co == ref.coreachable(r)
+    allowed = np.array(data.draw(st.lists(st.booleans(), min_size=a.n_states, max_size=a.n_states)), dtype=bool)
+    co_in = {names[i] for i in np.flatnonzero(coaccessible(a, allowed))}
+    assert co_in == ref.coreachable(r, within={names[i] for i in np.flatnonzero(allowed)})
+    assert is_nonblocking_automaton(a) == (not ref.blocking_states(r))
+    t = trim(a)
+    keep = ref.reachable(r) & ref.coreachable(r)
+    if r["initial"] not in keep:
+        assert t is None
+    else:
+        assert t is not None
+        assert set(t.states) == keep
+        assert set(t.transition_list()) == set((s, e, u) for (s, e), u in ref.restrict(r, keep)["delta"].items())
+        assert t.states[t.initial] == r["initial"]
+        assert {t.states[i] for i in np.flatnonzero(t.marked)} == r["marked"] & keep
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(automata(), st.data())
+def test_restrict(a, data):
+    keep = data.draw(st.lists(st.booleans(), min_size=a.n_states, max_size=a.n_states))
+    keep[a.initial] = True
+    b = restrict(a, np.array(keep))
+    r = ref.restrict(ref.from_automaton(a), {a.states[i] for i, k in enumerate(keep) if k})
+    assert list(b.states) == r["states"]  # order preserved
+    assert set(b.transition_list()) == {(s, e, t) for (s, e), t in r["delta"].items()}
+    assert b.events == a.events and b.states[b.initial] == a.states[a.initial]
+    assert {b.states[i] for i in np.flatnonzero(b.marked)} == r["marked"]
+
+
+# -- language inclusion and equivalence ---------------------------------------------
+
+
+def _check_language_result(res, expected_holds, expected_len, components):
+    assert res.verdict is (Verdict.PASS if expected_holds else Verdict.FAIL)
+    if not expected_holds:
+        cex = res.counterexample
+        assert len(cex.trace) == expected_len
+        confirm(cex, components)
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(models(), st.booleans(), modes)
+def test_inclusion_matches_reference(m, marked, mode):
+    """``L(plants) ⊆ L(specs)`` (an arbitrary pair of random products) and the converse."""
+    pa = ref.sync_product(refs(m.plants))
+    pb = ref.sync_product(refs(m.specs))
+    for a, b, ra, rb in ((m.plants, m.specs, pa, pb), (m.specs, m.plants, pb, pa)):
+        with index_mode(mode):
+            res = check_inclusion(a, b, marked=marked)
+        holds, length = ref.inclusion(ra, rb, marked=marked)
+        _check_language_result(res, holds, length, list(a) + list(b))
+    # a product is included in each of its factors (the factor lifted to the union alphabet)
+    factors = [renamed(a, "F_" + a.name) for a in m.plants]
+    assert check_inclusion(list(m.components), factors, marked=True).holds
+    assert check_inclusion(list(m.components), [renamed(m.specs[0], "F")], marked=True).holds
+
+
+@settings(max_examples=80, **SETTINGS)
+@given(models(), modes)
+def test_equivalence_matches_reference(m, mode):
+    pa = ref.sync_product(refs(m.plants))
+    pb = ref.sync_product(refs(m.specs))
+    with index_mode(mode):
+        res = check_equivalence(m.plants, m.specs)
+    holds, length = ref.equivalence(pa, pb)
+    _check_language_result(res, holds, length, list(m.components))
+    # a set of components is equivalent to its materialised product
+    k = product(m.components)
+    res = check_equivalence(list(m.components), [k])
+    assert res.holds, res.counterexample
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(automata(name="A", min_events=1), automata(name="B", min_events=1))
+def test_inclusion_of_single_automata(a, b):
+    ra, rb = ref.from_automaton(a), ref.from_automaton(b)
+    for marked in (False, True):
+        holds, length = ref.inclusion(ra, rb, marked=marked)
+        _check_language_result(check_inclusion([a], [b], marked=marked), holds, length, [a, b])
+    holds, length = ref.equivalence(ra, rb)
+    _check_language_result(check_equivalence([a], [b]), holds, length, [a, b])
+
+
+# -- invariants ---------------------------------------------------------------------
+
+
+@st.composite
+def model_and_predicate(draw):
+    m = draw(models())
+    return m, draw(predicates(m.components)), draw(st.integers(0, 1))
+
+
+@settings(max_examples=150, **SETTINGS)
+@given(model_and_predicate(), modes)
+def test_invariant_matches_reference(mp, mode):
+    m, pred, spelling = mp
+    comps = list(m.components)
+    text = render(pred, spelling)
+    with index_mode(mode):
+        res = check_invariant(comps, text)
+    rc = refs(comps)
+    r = ref.sync_product(rc)
+    bad = ref.violating_states(rc, r, pred)
+    assert res.verdict is (Verdict.FAIL if bad else Verdict.PASS), text
+    assert (res.states, res.transitions) == (len(r["states"]), ref.n_transitions(r))
+    if not bad:
+        return
+    cex = res.counterexample
+    assert res.details["violating_states"] == len(bad)
+    assert len(cex.trace) == ref.shortest(r, bad)
+    assert tuple(cex.trace.final) in bad
+    confirm(cex, comps, predicate=bind(text, comps))
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(model_and_predicate())
+def test_predicate_evaluators_agree(mp):
+    """The vectorised and the name-based evaluators agree on every local state."""
+    m, pred, spelling = mp
+    comps = list(m.components)
+    b = bind(render(pred, spelling), comps)
+    rows = np.array(np.meshgrid(*[np.arange(a.n_states) for a in comps], indexing="ij")).reshape(len(comps), -1).T
+    rows = rows[:200]
+    vec = b.rows(rows.astype(np.int32))
+    for row, v in zip(rows, vec):
+        st_ = {a.name: a.states[int(q)] for a, q in zip(comps, row)}
+        mk = {a.name: bool(a.marked[int(q)]) for a, q in zip(comps, row)}
+        assert bool(v) == b.names(st_, mk) == ref.evaluate(pred, st_, mk)
+
+
+# -- .wmod round trip -----------------------------------------------------------------
+
+
+def in_pool_order(a: Automaton, name: str) -> Automaton:
+    """``a`` renamed, its alphabet (and table columns) sorted in the order of POOL."""
+    order = sorted(range(a.n_events), key=lambda j: POOL.index(a.events[j]))
+    return Automaton(
+        name, a.kind, [a.events[j] for j in order], a.states, a.initial, a.delta[:, order], a.marked
+    )
+
+
+def pool_model(components) -> Model:
+    """A model declaring every event of POOL, in POOL order, and ``:accepting``."""
+    events = {e.name: e for e in POOL}
+    events[MARKING] = Event(MARKING, EventKind.PROPOSITION)
+    return Model("random", events, tuple(components))
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(st.lists(automata(kinds=tuple(ComponentKind)), min_size=1, max_size=5))
+def test_wmod_round_trip(auts):
+    """Write, read: the same automata (``same_as``) when alphabets follow the declarations."""
+    model = pool_model([in_pool_order(a, f"K{i}") for i, a in enumerate(auts)])
+    data = wmod_bytes(model)
+    back = read_wmod("random.wmod", data=data)
+    assert back.component_names() == model.component_names()
+    for a, b in zip(model.components, back.components):
+        assert a.same_as(b), f"{a.name} changed: {a.transition_list()} -> {b.transition_list()}"
+    assert dict(back.events) == dict(model.events)
+    assert wmod_bytes(back) == data
+
+
+@settings(max_examples=100, **SETTINGS)
+@given(st.lists(automata(kinds=tuple(ComponentKind)), min_size=1, max_size=5))
+def test_wmod_round_trip_any_alphabet_order(auts):
+    """Any alphabet order: the same automata up to the order of the alphabet."""
+    model = Model.from_components("random", [renamed(a, f"K{i}") for i, a in enumerate(auts)])
+    data = wmod_bytes(model)
+    back = read_wmod("random.wmod", data=data)
+    assert back.component_names() == model.component_names()
+    for a, b in zip(model.components, back.components):
+        assert b.kind is a.kind and set(b.events) == set(a.events)
+        assert tuple(b.states) == tuple(a.states) and b.initial == a.initial
+        assert set(b.transition_list()) == set(a.transition_list())
+        assert np.array_equal(b.marked, a.marked)
+    for name, e in model.events.items():
+        assert back.events[name] == e
+    # what was read is a fixpoint of write-then-read
+    again = read_wmod("again.wmod", data=wmod_bytes(back))
+    assert all(a.same_as(b) for a, b in zip(back.components, again.components))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "wmod: the reader orders a component's alphabet by the module's EventDeclList, so a component "
+        "whose alphabet is in another order does not come back same_as() the one written (the docstring "
+        "of verifier.wmod and issue 2 item 3 promise it does); Model.from_components itself declares "
+        "events in first-appearance order, so two components (a, c) and (b, c) suffice"
+    ),
+)
+def test_wmod_round_trip_same_as_with_alphabet_out_of_declaration_order():
+    a, b, c = Event("a"), Event("b"), Event("c")
+    k1 = Automaton.from_transitions("K1", ComponentKind.PLANT, [a, c], ["0"], "0", [("0", "a", "0")])
+    k2 = Automaton.from_transitions("K2", ComponentKind.PLANT, [b, c], ["0", "1"], "0", [("0", "b", "1"), ("1", "c", "0")])
+    model = Model.from_components("m", [k1, k2])  # declares a, c, b
+    back = read_wmod("m.wmod", data=wmod_bytes(model))
+    assert back["K1"].same_as(k1)
+    assert back["K2"].same_as(k2)  # fails: K2 comes back with alphabet (c, b)
