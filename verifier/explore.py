@@ -163,7 +163,7 @@ class StateSpace:
         sp = self.product
         local = self.local
         steps = tuple(Step(sp.events[e].name, sp.state_names(local[s])) for e, s in self.path(state))
-        return Trace(tuple(a.name for a in sp.components), sp.state_names(local[0]), steps)
+        return Trace(tuple(a.name for a in sp.user_components), sp.state_names(local[0]), steps)
 
     def marked(self, proposition: str | None = None) -> np.ndarray:
         from .automaton import MARKING
@@ -236,7 +236,7 @@ def explore(
     monitors: Sequence[Monitor] = (),
     predicate: Callable[[np.ndarray], np.ndarray] | None = None,
     stop_at_violation: bool = False,
-    record_edges: bool = False,
+    record_edges: bool | str = False,
     expand_violating: bool = True,
     admit: Callable[[np.ndarray], np.ndarray] | None = None,
     limits: Limits = NO_LIMITS,
@@ -259,8 +259,9 @@ def explore(
         Stop as soon as a BFS layer yields a monitor hit or a bad state (the
         hit is still a shortest one).  Otherwise the search runs to the end and
         the state counts are complete.
-    record_edges : bool
-        Keep ``(src, event, dst)`` of every transition.
+    record_edges : bool or "pairs"
+        Keep ``(src, event, dst)`` of every transition (``"pairs"``: only
+        ``(src, dst)``, the event array is then None; enough for coreachability).
     expand_violating : bool
         If False, states with a monitor hit are recorded but not expanded
         (synthesis removes them anyway, and what is reachable only through
@@ -361,8 +362,7 @@ def explore(
                     nxs.append(nx)
                 if rows.size == 0:
                     continue
-                sk = K[rows]
-                sk = sk.copy()
+                sk = K[rows]  # fancy indexing: a fresh copy
                 for p, o, nx in zip(parts, olds, nxs):
                     d = nx.astype(np.int64) - o.astype(np.int64)
                     if d.any():
@@ -386,7 +386,8 @@ def explore(
                 n_trans += allk.shape[0]
                 if record_edges:
                     e_src.append(fid[np.concatenate([r for _, r, _ in segs])])
-                    e_ev.append(np.concatenate([np.full(r.size, j, ev_dtype) for j, r, _ in segs]))
+                    if record_edges != "pairs":
+                        e_ev.append(np.concatenate([np.full(r.size, j, ev_dtype) for j, r, _ in segs]))
                     e_dst.append(ids)
                 if new.any():
                     first = index.size - int(np.count_nonzero(new))
@@ -438,11 +439,9 @@ def explore(
     if bad_chunks:
         space.bad = np.sort(np.concatenate(bad_chunks))
     if record_edges:
-        if e_src:
-            space.edges = (np.concatenate(e_src), np.concatenate(e_ev), np.concatenate(e_dst))
-        else:
-            z = np.empty(0, np.int32)
-            space.edges = (z, z, z)
+        cat = lambda xs, dt: np.concatenate(xs) if xs else np.empty(0, dt)  # noqa: E731
+        ev = None if record_edges == "pairs" else cat(e_ev, ev_dtype)
+        space.edges = (cat(e_src, np.int32), ev, cat(e_dst, np.int32))
     space.seconds = time.monotonic() - t0
     return space
 
@@ -451,12 +450,20 @@ def _expand_csr(indptr, items, values):
     """For each value v, the range ``items[indptr[v]:indptr[v+1]]`` (concatenated)."""
     st = indptr[values]
     cnt = indptr[values + 1] - st
-    total = int(cnt.sum())
+    csum = np.cumsum(cnt)
+    total = int(csum[-1]) if csum.size else 0
     if total == 0:
         return np.empty(0, items.dtype)
-    owner = np.repeat(np.arange(values.shape[0]), cnt)
-    off = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    return items[st[owner] + off]
+    idx = np.repeat(st - (csum - cnt), cnt)
+    idx += np.arange(total, dtype=idx.dtype)
+    return items[idx]
+
+
+def _first_occurrences(values: np.ndarray, scratch: np.ndarray) -> np.ndarray:
+    """Distinct ``values`` in linear time (``scratch``: an int array covering them)."""
+    pos = np.arange(values.size, dtype=scratch.dtype)
+    scratch[values] = pos
+    return values[scratch[values] == pos]
 
 
 class ReverseGraph:
@@ -475,6 +482,8 @@ class ReverseGraph:
             raise ValueError("the search did not record edges")
         src, ev, dst = space.edges
         if events is not None:
+            if ev is None:
+                raise ValueError("the search recorded edges without their events")
             sel = np.zeros(len(space.product.events), dtype=bool)
             sel[list(events)] = True
             keep = sel[ev]
@@ -517,16 +526,18 @@ def backward(
     if allowed is not None:
         seen &= allowed
     frontier = np.flatnonzero(seen)
+    scratch = np.empty(seen.size, dtype=np.int32)
     depth = 0
     count = frontier.size
     while frontier.size:
         pre = graph.predecessors(frontier)
-        pre = pre[~seen[pre]]
+        keep = ~seen[pre]
         if allowed is not None:
-            pre = pre[allowed[pre]]
+            keep &= allowed[pre]
+        pre = pre[keep]
         if pre.size == 0:
             break
-        frontier = np.unique(pre)
+        frontier = _first_occurrences(pre, scratch)
         seen[frontier] = True
         count += frontier.size
         depth += 1

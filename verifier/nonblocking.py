@@ -31,6 +31,7 @@ import numpy as np
 
 from .automaton import Automaton
 from .explore import ReverseGraph, backward, explore
+from .grouping import dense_fits, grouped_product
 from .product import SyncProduct
 from .resources import NO_LIMITS, Limits, Progress
 from .result import Counterexample, Result, Verdict
@@ -56,7 +57,8 @@ def blocking_counterexample(space, blocking: np.ndarray) -> Counterexample:
             f"livelock after {len(trace)} events: events remain possible ({names}) "
             "but no marked state can be reached any more"
         )
-    unmarked = [a.name for c, a in enumerate(sp.components) if not a.marked[int(row[c])]]
+    urow = sp.user_rows(row[None, :])[0]
+    unmarked = [a.name for c, a in enumerate(sp.user_components) if not a.marked[int(urow[c])]]
     return Counterexample(
         kind,
         trace,
@@ -72,6 +74,7 @@ def blocking_counterexample(space, blocking: np.ndarray) -> Counterexample:
 def check_nonblocking(
     components: Sequence[Automaton],
     *,
+    grouping: bool | None = None,
     limits: Limits = NO_LIMITS,
     progress: Callable[[Progress], None] | None = None,
 ) -> Result:
@@ -80,6 +83,10 @@ def check_nonblocking(
     Parameters
     ----------
     components : sequence of Automaton
+    grouping : bool or None
+        Pre-compose coupled components to shrink the state encoding
+        (:mod:`verifier.grouping`; exact).  ``None`` (default): only when the
+        plain encoding would need the hash index.
     limits : Limits
         State, memory and time limits; reaching one gives ``UNKNOWN``.
     progress : callable, optional
@@ -100,14 +107,24 @@ def check_nonblocking(
     'fail'
     """
     t0 = time.monotonic()
-    sp = SyncProduct(components)
-    space = explore(sp, record_edges=True, limits=limits, progress=progress, phase="forward")
+    if grouping is None:
+        grouping = not dense_fits(components) and len(components) > 1
+    sp = grouped_product(components) if grouping else SyncProduct(components)
+    space = explore(sp, record_edges="pairs", limits=limits, progress=progress, phase="forward")
     if not space.complete:
         return Result(Verdict.UNKNOWN, space.n_states, space.n_transitions, time.monotonic() - t0, reason=space.stop_reason)
+    t1 = time.monotonic()
     marked = space.marked()
-    co = backward(ReverseGraph(space), marked, progress=progress, phase="coreachability")
+    graph = ReverseGraph(space)
+    t2 = time.monotonic()
+    co = backward(graph, marked, progress=progress, phase="coreachability")
+    t3 = time.monotonic()
     blocking = ~co
-    details = {"marked_states": int(np.count_nonzero(marked)), "depth": space.depth}
+    details = {
+        "marked_states": int(np.count_nonzero(marked)),
+        "depth": space.depth,
+        "phases": {"forward": round(t1 - t0, 3), "predecessors": round(t2 - t1, 3), "backward": round(t3 - t2, 3)},
+    }
     if not blocking.any():
         return Result(Verdict.PASS, space.n_states, space.n_transitions, time.monotonic() - t0, details=details)
     cex = blocking_counterexample(space, blocking)

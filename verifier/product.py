@@ -65,8 +65,9 @@ class SyncProduct:
     layout : Layout
     """
 
-    def __init__(self, components: Sequence[Automaton]):
+    def __init__(self, components: Sequence[Automaton], *, origin: "Origin | None" = None):
         components = tuple(components)
+        self.origin = origin
         if not components:
             raise ModelError("the product of no automata is undefined here: select at least one component")
         names = [a.name for a in components]
@@ -110,7 +111,6 @@ class SyncProduct:
             self.participants.append(np.array([parts[j][i] for i in order], dtype=np.int64))
             self.columns.append([cols[j][i] for i in order])
         self._inverse: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
-        self._marked = [a.marked for a in components]
 
     # -- per-component data -------------------------------------------------------
 
@@ -162,8 +162,44 @@ class SyncProduct:
         """Components whose alphabet has ``event`` and which do not define it at ``row``."""
         return [int(c) for c, col in zip(self.participants[event], self.columns[event]) if col[row[c]] < 0]
 
+    # -- presentation: states in terms of the components the user gave --------------------------
+
+    @property
+    def user_components(self) -> tuple[Automaton, ...]:
+        """The components as the user gave them (before any grouping)."""
+        return self.components if self.origin is None else self.origin.components
+
+    def user_rows(self, local: np.ndarray) -> np.ndarray:
+        """Local rows in terms of :attr:`user_components`."""
+        return local if self.origin is None else self.origin.decode(local)
+
     def state_names(self, row: np.ndarray) -> tuple[str, ...]:
-        return tuple(a.states[int(row[c])] for c, a in enumerate(self.components))
+        """Every user component's state name at one product state."""
+        comps = self.user_components
+        if self.origin is not None:
+            row = self.origin.decode(row[None, :])[0]
+        return tuple(a.states[int(row[c])] for c, a in enumerate(comps))
+
+
+class Origin:
+    """How the components of a product were formed from the user's components.
+
+    ``groups[g]`` lists the user components composed into component ``g``, and
+    ``member_local[g]`` (``n_g x len(groups[g])``) their states in each of its
+    states.  Built by :mod:`verifier.grouping`.
+    """
+
+    def __init__(self, components: Sequence[Automaton], groups, member_local):
+        self.components = tuple(components)
+        self.groups = [np.asarray(g, dtype=np.int64) for g in groups]
+        self.member_local = list(member_local)
+        self.dtype = local_dtype(max(a.n_states for a in self.components))
+
+    def decode(self, local: np.ndarray) -> np.ndarray:
+        out = np.empty((local.shape[0], len(self.components)), dtype=self.dtype)
+        for g, (members, table) in enumerate(zip(self.groups, self.member_local)):
+            out[:, members] = table[local[:, g]]
+        return out
 
 
 class ProductStateNames(Sequence):
