@@ -164,7 +164,7 @@ def _buffer_supc(n):
 
 
 def _buffer_check_result(n):
-    """Controllability and nonblocking of supC (computed first, not timed separately)."""
+    """Controllability and nonblocking of supC (supC is computed first; only the checks are timed)."""
     from .controllability import check_controllability
     from .nonblocking import check_nonblocking
     from .synthesis import supcon
@@ -175,7 +175,7 @@ def _buffer_check_result(n):
     c = check_controllability(m.plants, [s.supervisor])
     b = check_nonblocking(list(m.plants) + [s.supervisor])
     ok = c.holds and b.holds
-    return b.states, b.transitions, "pass" if ok else "fail", f"check only: {time.monotonic() - t0:.3f} s"
+    return b.states, b.transitions, "pass" if ok else "fail", "controllability + nonblocking of supC", time.monotonic() - t0
 
 
 def _faudes_generator(faudes, a: Automaton):
@@ -227,7 +227,7 @@ def _faudes_buffer_product(n):
     faudes, m, plants, specs = _faudes_build(n)
     t0 = time.monotonic()
     g = _faudes_parallel(faudes, plants, True)
-    return g.Size(), g.TransRelSize(), None, f"plant product ({time.monotonic() - t0:.3f} s after conversion)"
+    return g.Size(), g.TransRelSize(), None, "plant product (time excludes conversion)", time.monotonic() - t0
 
 
 def _faudes_buffer_supc(n):
@@ -238,7 +238,7 @@ def _faudes_buffer_supc(n):
     t0 = time.monotonic()
     sup = faudes.Generator()
     faudes.SupCon(g, e, sup)
-    return sup.Size(), sup.TransRelSize(), None, f"supC only: {time.monotonic() - t0:.3f} s"
+    return sup.Size(), sup.TransRelSize(), None, "SupCon on the composed plant and spec", time.monotonic() - t0
 
 
 def _faudes_buffer_check_result(n):
@@ -253,7 +253,7 @@ def _faudes_buffer_check_result(n):
     loop = faudes.Generator()
     faudes.Parallel(g, sup, loop)
     nb = faudes.IsNonblocking(loop)
-    return loop.Size(), loop.TransRelSize(), "pass" if (ctrl and nb) else "fail", f"check only: {time.monotonic() - t0:.3f} s"
+    return loop.Size(), loop.TransRelSize(), "pass" if (ctrl and nb) else "fail", "IsControllable + Parallel + IsNonblocking", time.monotonic() - t0
 
 
 def _waters_case(path):
@@ -294,8 +294,11 @@ def _child(name, arg, conn):
         if kind == "model":
             arg = _read(arg)
         t0 = time.monotonic()
-        states, transitions, verdict, note = fn(arg)
+        out = fn(arg)
         dt = time.monotonic() - t0
+        states, transitions, verdict, note = out[:4]
+        if len(out) > 4:  # the case timed its own operation (setup excluded)
+            dt = out[4]
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         conn.send(("ok", states, transitions, verdict, dt, peak, note))
     except BaseException as exc:  # report any failure to the parent
