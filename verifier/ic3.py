@@ -1,0 +1,449 @@
+"""IC3 / property-directed reachability in the style of IC3ref.
+
+Idea
+----
+Bradley, "SAT-based model checking without unrolling" (VMCAI 2011); Een,
+Mishchenko, Brayton, "Efficient implementation of property directed
+reachability" (FMCAD 2011); the structure follows Bradley's reference
+implementation IC3ref (``IC3.cpp``).  IC3 keeps a sequence of frames
+``F_0 = I, F_1, ..., F_k``, each a set of clauses over the state atoms, with
+``F_i`` over-approximating the states reachable in at most ``i`` steps,
+``F_i ∧ T ⇒ F_{i+1}'`` and ``F_i ⊆ P`` for ``i < k``.
+
+* :meth:`IC3.check` -- the top loop (required): :meth:`IC3.strengthen` the
+  frontier until ``F_k ∧ ¬P`` is unsatisfiable, open frame ``k+1``,
+  :meth:`IC3.propagate` clauses forward; when some frame has no clause of its
+  own left, ``F_i = F_{i+1}`` is an inductive invariant.
+* :meth:`IC3.strengthen` -- find a state of ``F_k`` violating ``P``, *lift* it
+  to a cube of bad states with an unsat core (:meth:`IC3.lift_bad`,
+  heuristic), and block it.
+* :meth:`IC3.block` -- proof obligations ``(cube, level)`` in a priority queue,
+  lowest level first (required for termination; IC3ref orders by level, then
+  depth).  An obligation is discharged by a *consecution* query
+  ``F_{i-1} ∧ ¬c ∧ T ∧ c'`` (:meth:`IC3.consecution`); a predecessor becomes
+  an obligation one level down; a predecessor in ``F_0`` is a counterexample.
+  A blocked obligation is re-enqueued one level up (heuristic, Een et al.).
+* :meth:`IC3.generalize` -- the unsat core of the primed cube (required for
+  efficiency), then ``down``-style literal dropping with a budget of failed
+  attempts (IC3ref's ``mic`` with ``micAttempts``, heuristic), then the clause
+  is pushed to the highest level where it is still relatively inductive.
+* :meth:`IC3.propagate` -- clause pushing: a clause of ``F_i`` whose primed
+  copy follows from ``F_i ∧ T`` moves to ``F_{i+1}``.
+
+One solver per frame (IC3ref's ``consecution`` solvers): solver ``i`` holds
+``T``, the validity of the one-hot encoding at both times, the clauses of
+``F_j`` for ``j ≥ i`` (frames are delta-encoded: a clause is stored at the
+highest level where it holds) and, once frame ``i`` is below the frontier,
+``P``.  Temporary clauses (``¬c`` in consecution) are guarded by a fresh
+activation literal that is retired afterwards.  Strengthening lemmas (the
+sub-product invariants of :func:`verifier.encoding.subproduct_lemmas`) sit in
+every solver, at both times: IC3ref's "infinity" frame.
+
+States are full one-hot assignments; cubes are sets of atoms ``(c, q)``;
+the clause of a cube is the disjunction of its negated atoms.
+
+Limitations (roughly in descending order)
+------------------------------------------
+* Predecessors are not lifted (the transition relation is partial, so
+  ternary-simulation lifting does not apply directly): obligations below the
+  frontier are full states.  Generalisation makes up for it on the models of
+  this toolkit; deep counterexamples through wide state spaces are slow.
+* No counterexamples to generalisation (CTGs, Hassan et al. 2013).
+* Counterexamples are not shortest; :mod:`verifier.sat_engine` re-runs BMC
+  up to their length to shorten them.
+* The literal order of generalisation is fixed (IC3ref uses activity).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from dataclasses import dataclass
+
+from pysat.solvers import Solver
+
+from .encoding import (
+    DEFAULT_SOLVER,
+    NO_LEMMAS,
+    Atom,
+    EngineResult,
+    Lemmas,
+    Proof,
+    SafetyProblem,
+    Timeout,
+    solve_until,
+)
+from .result import Verdict
+
+__all__ = ["IC3", "check_ic3", "shrink_invariant"]
+
+
+@dataclass
+class _Obligation:
+    cube: frozenset
+    level: int
+    depth: int
+    succ: "_Obligation | None"  # the obligation this state leads to
+    event: int | None  # the event from this state into succ's cube
+
+
+class _Counterexample(Exception):
+    def __init__(self, events):
+        self.events = events
+
+
+class IC3:
+    """One IC3 run on a safety problem (use :func:`check_ic3`).
+
+    Parameters
+    ----------
+    problem : SafetyProblem
+    lemmas : Lemmas
+    solver : str
+    deadline : float or None
+    max_frames : int
+    mic_attempts : int
+        Failed literal-dropping attempts before generalisation stops (IC3ref: 3).
+    """
+
+    def __init__(
+        self,
+        problem: SafetyProblem,
+        *,
+        lemmas: Lemmas = NO_LEMMAS,
+        solver: str = DEFAULT_SOLVER,
+        deadline: float | None = None,
+        max_frames: int = 200,
+        mic_attempts: int = 3,
+    ):
+        self.problem = problem
+        self.enc = enc = problem.encoding
+        self.solver_name = solver
+        self.deadline = deadline
+        self.max_frames = max_frames
+        self.mic_attempts = mic_attempts
+        self.lemmas = tuple(lemmas.cubes)
+        self.init = enc.initial_state()
+        self.p0, pdefs = enc.formula(problem.good, 0)
+        base = enc.constants() + enc.valid(0) + enc.step(0) + enc.valid(1) + pdefs
+        base += [enc.clause_lits(cb, 0) for cb in self.lemmas]
+        base += [enc.clause_lits(cb, 1) for cb in self.lemmas]
+        self._base = base
+        self.clauses = 0
+        self.solvers: list[Solver] = []
+        self.frames: list[list[frozenset]] = [[]]  # frames[i]: cubes blocked at level i (delta)
+        self.k = 0
+        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0}
+        self._act = itertools.count()
+        lift = enc.constants() + enc.valid(0) + pdefs + [enc.clause_lits(cb, 0) for cb in self.lemmas]
+        self.lifter = Solver(name=solver, bootstrap_with=lift)
+        self.clauses += len(lift)
+        self._counter = itertools.count()
+
+    # -- solvers ---------------------------------------------------------------------
+
+    def close(self) -> None:
+        for s in self.solvers:
+            s.delete()
+        self.lifter.delete()
+
+    def _new_frame(self) -> None:
+        s = Solver(name=self.solver_name, bootstrap_with=self._base)
+        self.clauses += len(self._base)
+        if not self.solvers:  # frame 0 is the initial state
+            init = self.enc.initial(0)
+            s.append_formula(init)
+            self.clauses += len(init)
+        self.solvers.append(s)
+        self.frames.append([])
+
+    def _solve(self, s: Solver, assumptions) -> bool:
+        self.stats["queries"] += 1
+        r = solve_until(s, assumptions, self.deadline)
+        if r is None:
+            raise Timeout()
+        return r
+
+    def _contains_init(self, cube) -> bool:
+        return all(self.init[c] == q for c, q in cube)
+
+    def _state_cube(self, arr, t: int) -> frozenset:
+        return frozenset(enumerate(self.enc.state_at(arr, t)))
+
+    # -- queries ---------------------------------------------------------------------
+
+    def consecution(self, level: int, cube: frozenset):
+        """Is ``F_level ∧ ¬cube ∧ T ∧ cube'`` unsatisfiable?
+
+        Returns ``(True, core)`` with the atoms of ``cube`` whose primed
+        literals are in the unsat core, or ``(False, (pred, event))`` with a
+        predecessor state cube in ``F_level`` and the event of the step.
+        """
+        enc = self.enc
+        s = self.solvers[level]
+        act = enc.pool.id(("ic3-act", next(self._act)))
+        s.add_clause([-act] + enc.clause_lits(cube, 0))
+        self.clauses += 1
+        atoms = sorted(cube)
+        primed = enc.cube_lits(atoms, 1)
+        try:
+            sat = self._solve(s, [act] + primed)
+            if sat:
+                arr = enc.model_array(s.get_model())
+                return False, (self._state_cube(arr, 0), enc.event_at(arr, 0))
+            core = set(s.get_core() or ())
+            return True, frozenset(a for a, lit in zip(atoms, primed) if lit in core)
+        finally:
+            s.add_clause([-act])
+            self.clauses += 1
+
+    def lift_bad(self, state_cube: frozenset) -> frozenset:
+        """Shrink a bad state to a cube all of whose states violate P (unsat core, heuristic)."""
+        enc = self.enc
+        atoms = sorted(state_cube)
+        lits = enc.cube_lits(atoms, 0)
+        if self._solve(self.lifter, [self.p0] + lits):  # pragma: no cover - the state is bad
+            raise AssertionError("IC3: lifting a state that satisfies the property")
+        core = set(self.lifter.get_core() or ())
+        out = frozenset(a for a, lit in zip(atoms, lits) if lit in core)
+        return out if out else state_cube
+
+    def _fix_init(self, g: frozenset, cube: frozenset) -> frozenset:
+        """Make sure ``g`` (a sub-cube of ``cube``) excludes the initial state (required)."""
+        if not self._contains_init(g):
+            return g
+        for a in sorted(cube):
+            if self.init[a[0]] != a[1]:
+                return g | {a}
+        raise AssertionError("IC3: cube contains the initial state")  # pragma: no cover
+
+    def generalize(self, level: int, cube: frozenset, core: frozenset) -> frozenset:
+        """A small sub-cube of ``cube`` whose clause is inductive relative to ``F_{level-1}``."""
+        g = self._fix_init(core, cube)
+        fails = 0
+        for a in sorted(g):
+            if fails >= self.mic_attempts or len(g) <= 1:
+                break
+            if a not in g:
+                continue
+            cand = g - {a}
+            if self._contains_init(cand):
+                continue
+            ok, c2 = self.consecution(level - 1, cand)
+            if ok:
+                g = self._fix_init(c2, cand)
+                self.stats["mic_drops"] += 1
+                fails = 0
+            else:
+                fails += 1
+        return g
+
+    def add_cube(self, cube: frozenset, level: int) -> None:
+        """Block ``cube`` at ``level`` (and so at every level below)."""
+        for i in range(1, level + 1):
+            fr = self.frames[i]
+            # subsumption (heuristic): drop cubes of lower levels containing this one
+            if any(cube <= other for other in fr):
+                fr[:] = [o for o in fr if not cube <= o]
+        self.frames[level].append(cube)
+        cl = self.enc.clause_lits(cube, 0)
+        for i in range(1, level + 1):
+            self.solvers[i].add_clause(cl)
+            self.clauses += 1
+        self.stats["learnt"] += 1
+
+    # -- the algorithm -----------------------------------------------------------------
+
+    def block(self, cube: frozenset) -> None:
+        """Block the bad cube at the frontier, or raise :class:`_Counterexample`."""
+        heap: list = []
+
+        def push(ob):
+            heapq.heappush(heap, (ob.level, ob.depth, next(self._counter), ob))
+            self.stats["obligations"] += 1
+
+        push(_Obligation(cube, self.k, 0, None, None))
+        while heap:
+            if self.deadline is not None and time.monotonic() >= self.deadline:
+                raise Timeout()
+            _, _, _, ob = heapq.heappop(heap)
+            if self._contains_init(ob.cube):
+                raise _Counterexample(self._chain(ob))
+            # already blocked at its level? (cheap syntactic test first)
+            if ob.level <= self.k and self._blocked(ob.cube, ob.level):
+                continue
+            ok, info = self.consecution(ob.level - 1, ob.cube)
+            if not ok:
+                pred, event = info
+                if ob.level - 1 == 0:
+                    raise _Counterexample([event] + self._chain(ob))
+                push(_Obligation(pred, ob.level - 1, ob.depth + 1, ob, event))
+                push(ob)
+                continue
+            g = self.generalize(ob.level, ob.cube, info)
+            lv = ob.level
+            while lv < self.k:
+                ok2, _ = self.consecution(lv, g)
+                if not ok2:
+                    break
+                lv += 1
+                self.stats["pushed"] += 1
+            self.add_cube(g, lv)
+            if lv < self.k:
+                push(_Obligation(ob.cube, lv + 1, ob.depth, ob.succ, ob.event))
+
+    def _blocked(self, cube: frozenset, level: int) -> bool:
+        for i in range(level, len(self.frames)):
+            for other in self.frames[i]:
+                if other <= cube:
+                    return True
+        for other in self.lemmas:
+            if other <= cube:
+                return True
+        return False
+
+    def _chain(self, ob: _Obligation) -> list[int]:
+        events = []
+        while ob is not None and ob.succ is not None:
+            events.append(ob.event)
+            ob = ob.succ
+        return events
+
+    def strengthen(self) -> None:
+        """Block every bad state of the frontier frame."""
+        enc = self.enc
+        s = self.solvers[self.k]
+        while True:
+            if not self._solve(s, [-self.p0]):
+                return
+            arr = enc.model_array(s.get_model())
+            bad = self.lift_bad(self._state_cube(arr, 0))
+            self.block(bad)
+
+    def propagate(self) -> int | None:
+        """Push clauses forward; return the level ``i`` with ``F_i = F_{i+1}``, if any."""
+        enc = self.enc
+        for i in range(1, self.k):
+            for cube in list(self.frames[i]):
+                if self.deadline is not None and time.monotonic() >= self.deadline:
+                    raise Timeout()
+                if not self._solve(self.solvers[i], enc.cube_lits(sorted(cube), 1)):
+                    self.frames[i].remove(cube)
+                    self.frames[i + 1].append(cube)
+                    self.solvers[i + 1].add_clause(enc.clause_lits(cube, 0))
+                    self.clauses += 1
+            if not self.frames[i]:
+                return i
+        return None
+
+    def invariant(self, level: int) -> tuple[frozenset, ...]:
+        """The clauses (as cubes) of ``F_level``: the lemmas, then the frames above."""
+        learnt = [cb for i in range(level, len(self.frames)) for cb in self.frames[i]]
+        return self.lemmas + tuple(sorted(learnt, key=lambda cb: (len(cb), sorted(cb))))
+
+    def check(self) -> tuple[Verdict, object]:
+        """Run IC3: ``(PASS, invariant cubes)``, ``(FAIL, events)`` or ``(UNKNOWN, reason)``."""
+        if not self.problem.is_good(self.init):
+            return Verdict.FAIL, []
+        self._new_frame()  # F_0
+        self._new_frame()  # F_1
+        self.k = 1
+        try:
+            while True:
+                self.strengthen()
+                # F_k ⊆ P: frame k is complete; P may be assumed in it (IC3ref does the same)
+                self.solvers[self.k].add_clause([self.p0])
+                if self.k >= self.max_frames:
+                    return Verdict.UNKNOWN, f"frame limit {self.max_frames} reached"
+                self._new_frame()
+                self.k += 1
+                level = self.propagate()
+                if level is not None:
+                    return Verdict.PASS, self.invariant(level + 1)
+        except _Counterexample as cex:
+            return Verdict.FAIL, cex.events
+        except Timeout:
+            return Verdict.UNKNOWN, f"timeout at frame {self.k}"
+
+
+def check_ic3(
+    problem: SafetyProblem,
+    *,
+    lemmas: Lemmas = NO_LEMMAS,
+    deadline: float | None = None,
+    solver: str = DEFAULT_SOLVER,
+    max_frames: int = 200,
+    mic_attempts: int = 3,
+) -> EngineResult:
+    """Prove ``problem.good`` invariant with IC3, or find a counterexample.
+
+    Returns
+    -------
+    EngineResult
+        PASS with an ``invariant`` :class:`Proof` (lemmas first, then the
+        learnt clauses of the converged frame); FAIL with a run (not
+        necessarily shortest); UNKNOWN on timeout or ``max_frames``.
+    """
+    t0 = time.monotonic()
+    ic3 = IC3(problem, lemmas=lemmas, solver=solver, deadline=deadline, max_frames=max_frames, mic_attempts=mic_attempts)
+    try:
+        verdict, info = ic3.check()
+        stats = dict(ic3.stats, frames=ic3.k, lemmas=len(ic3.lemmas))
+        if verdict is Verdict.PASS:
+            proof = Proof("invariant", info, lemmas=len(ic3.lemmas))
+            stats["invariant_clauses"] = len(info)
+            return EngineResult(
+                verdict, "ic3", ic3.k, ic3.clauses, proof=proof, seconds=time.monotonic() - t0, stats=stats
+            )
+        if verdict is Verdict.FAIL:
+            run = problem.encoding.replay(info)
+            if problem.is_good(run.states[-1]):  # pragma: no cover - an IC3 bug
+                raise AssertionError("IC3: the counterexample does not end in a bad state")
+            stats["shortest"] = False
+            return EngineResult(verdict, "ic3", ic3.k, ic3.clauses, run=run, seconds=time.monotonic() - t0, stats=stats)
+        return EngineResult(verdict, "ic3", ic3.k, ic3.clauses, reason=info, seconds=time.monotonic() - t0, stats=stats)
+    finally:
+        ic3.close()
+
+
+def shrink_invariant(
+    problem: SafetyProblem,
+    cubes: tuple[frozenset, ...],
+    *,
+    solver: str = DEFAULT_SOLVER,
+    deadline: float | None = None,
+) -> tuple[frozenset, ...]:
+    """A subset of an inductive invariant that is still inductive and implies the property.
+
+    Each clause gets a selector literal.  Starting from the unsat core of
+    ``Inv ∧ ¬P``, every kept clause ``C`` adds the core of ``Inv ∧ T ∧ ¬C'``
+    (only the time-0 copies are selectable) until nothing new is needed: then
+    every kept clause follows from kept clauses by one step, so the kept set
+    is inductive (heuristic: cores are not minimal, the result is not a
+    minimum).  Returns ``cubes`` unchanged on a deadline.
+    """
+    enc = problem.encoding
+    sel = [enc.pool.id(("shrink-sel", i)) for i in range(len(cubes))]
+    index = {v: i for i, v in enumerate(sel)}
+    p0, pdefs = enc.formula(problem.good, 0)
+    base = enc.constants() + enc.valid(0) + enc.step(0) + enc.valid(1) + pdefs
+    with Solver(name=solver, bootstrap_with=base) as s:
+        for v, cb in zip(sel, cubes):
+            s.add_clause([-v] + enc.clause_lits(cb, 0))
+        r = solve_until(s, sel + [-p0], deadline)
+        if r is None or r:
+            return cubes
+        keep = {index[v] for v in s.get_core() if v in index}
+        work = list(keep)
+        while work:
+            i = work.pop()
+            r = solve_until(s, sel + enc.cube_lits(sorted(cubes[i]), 1), deadline)
+            if r is None or r:  # deadline, or not inductive (cannot happen for an invariant)
+                return cubes
+            for v in s.get_core():
+                j = index.get(v)
+                if j is not None and j not in keep:
+                    keep.add(j)
+                    work.append(j)
+    return tuple(cubes[i] for i in sorted(keep))
