@@ -24,6 +24,7 @@ __all__ = [
     "RandomModel",
     "automata",
     "models",
+    "product_systems",
     "predicates",
     "render",
 ]
@@ -60,6 +61,8 @@ def automata(
     max_events: int = len(POOL),
     min_states: int = 1,
     connected: bool = False,
+    pool=POOL,
+    required=(),
 ) -> Automaton:
     """A random deterministic automaton over a random ordered subset of :data:`POOL`.
 
@@ -67,9 +70,9 @@ def automata(
     random; the initial state is any state; the kind is drawn from ``kinds``.
     """
     n = draw(st.integers(min(min_states, max_states), max_states))
-    order = draw(st.permutations(POOL))
-    k = draw(st.integers(min_events, max(min_events, max_events)))
-    events = tuple(order[:k])
+    order = draw(st.permutations([e for e in pool if e not in required]))
+    k = draw(st.integers(min(min_events, len(order)), min(max(min_events, max_events), len(order))))
+    events = tuple(required) + tuple(order[:k])
     target = st.sampled_from([-1] + list(range(n)) * density)
     delta = [[draw(target) for _ in events] for _ in range(n)]
     if connected and events:
@@ -211,3 +214,41 @@ def render(pred, spelling: int = 0) -> str:
         return f"{NOT} ({render(pred[1], spelling)})"
     joiner = f" {AND} " if tag == "and" else f" {OR} "
     return joiner.join(f"({render(p, spelling)})" for p in pred[1])
+
+
+@st.composite
+def product_systems(draw, *, plants=(2, 3), specs=(1, 3), budget: int = PRODUCT_BUDGET) -> RandomModel:
+    """Models whose plants have pairwise disjoint alphabets (a *product system*).
+
+    Every plant owns at least one pool event; specifications draw from the
+    whole pool, and the first one has an event of every plant (so that every
+    plant lies in some local plant, as the theorem needs).  Used for the local modular theorem (de Queiroz and Cury, 2000).
+    """
+    n_p = draw(st.integers(*plants))
+    n_s = draw(st.integers(*specs))
+    order = draw(st.permutations(POOL))
+    owner = list(range(n_p)) + [draw(st.integers(0, n_p - 1)) for _ in order[n_p:]]
+    style = dict(marking=st.one_of(st.booleans(), st.just(True)), density=3, mark_initial=True, connected=True)
+    size = 1
+    out = []
+    for i in range(n_p + n_s):
+        cap = max(1, min(MAX_STATES, budget // size))
+        if i < n_p:
+            own = tuple(e for e, o in zip(order, owner) if o == i)
+            a = draw(automata(name=f"G{i + 1}", kinds=(ComponentKind.PLANT,), max_states=cap, pool=own, min_events=1, **style))
+        else:
+            required = tuple(g.events[0] for g in out[:n_p]) if i == n_p else ()
+            a = draw(
+                automata(
+                    name=f"E{i - n_p + 1}",
+                    kinds=(ComponentKind.SPEC,),
+                    max_states=cap,
+                    min_events=0 if required else 1,
+                    max_events=1 if required else 3,
+                    required=required,
+                    **style,
+                )
+            )
+        size *= a.n_states
+        out.append(a)
+    return RandomModel(tuple(out[:n_p]), tuple(out[n_p:]))

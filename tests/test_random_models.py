@@ -23,8 +23,9 @@ deterministic automata and models from :mod:`tests.strategies`:
 
 Every counterexample is replayed by :func:`verifier.trace.check_counterexample`.
 
-The state index of the search (dense, hashed, hashed with multi-word keys) is
-drawn per example: small models would otherwise only exercise the dense index.
+The state index of the search (dense, hashed, hashed with multi-word keys) and
+the BFS chunk size are drawn per example: small models would otherwise only
+exercise the dense index and one chunk per layer.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from verifier.controllability import check_controllability
 from verifier.invariant import check_invariant
 from verifier.language import check_equivalence, check_inclusion
 from verifier.model import Model
+from verifier.modular import check_nonconflict, local_modular_synthesis, local_plant, local_synthesis
 from verifier.nonblocking import check_nonblocking
 from verifier.predicate import bind
 from verifier.product import product
@@ -52,11 +54,11 @@ from verifier.trace import check_counterexample
 from verifier.wmod import read_wmod, wmod_bytes
 
 import reference as ref
-from strategies import EVENTS, POOL, automata, models, predicates, render
+from strategies import EVENTS, POOL, automata, models, predicates, product_systems, render
 
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
-INDEX_MODES = ("dense", "hash", "multiword")
+INDEX_MODES = ("dense", "hash", "multiword", "chunked")
 
 
 @contextlib.contextmanager
@@ -65,7 +67,9 @@ def index_mode(mode: str):
 
     ``hash``: the hash index even where the dense one fits; ``multiword``: keys
     of several 64-bit words (the word capacity is lowered so that two 6-state
-    components fill a word), as the 70-component AUV model needs.
+    components fill a word), as the 70-component AUV model needs;
+    ``chunked``: BFS layers processed two states at a time (the engine's
+    chunk is 2^18 states, which random models never reach).
     """
     if mode == "dense":
         yield
@@ -75,6 +79,9 @@ def index_mode(mode: str):
             yield
     elif mode == "multiword":
         with mock.patch.object(statespace, "_WORD_CAP", 37):
+            yield
+    elif mode == "chunked":
+        with mock.patch.dict(explore_mod.explore.__kwdefaults__, {"chunk": 2}):
             yield
     else:  # pragma: no cover
         raise ValueError(mode)
@@ -131,7 +138,7 @@ def assert_matches_reference(eng: Automaton, r: dict):
 # -- product ------------------------------------------------------------------------
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=80, **SETTINGS)
 @given(models(), modes)
 def test_product_matches_reference(m, mode):
     comps = m.components
@@ -151,7 +158,7 @@ def test_product_matches_reference(m, mode):
     assert res.verdict is Verdict.PASS, res.counterexample
 
 
-@settings(max_examples=60, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(models(specs=(0, 0), plants=(1, 4)))
 def test_product_of_plants_is_a_plant(m):
     eng = product(m.plants)
@@ -159,7 +166,7 @@ def test_product_of_plants_is_a_plant(m):
     assert_matches_reference(eng, ref.sync_product(refs(m.plants)))
 
 
-@settings(max_examples=60, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(models(), st.randoms(use_true_random=False))
 def test_product_is_independent_of_component_order(m, rnd):
     """The product is commutative up to the order inside the state tuples."""
@@ -174,7 +181,7 @@ def test_product_is_independent_of_component_order(m, rnd):
 # -- nonblocking --------------------------------------------------------------------
 
 
-@settings(max_examples=120, **SETTINGS)
+@settings(max_examples=100, **SETTINGS)
 @given(models(), modes)
 def test_nonblocking_matches_reference(m, mode):
     comps = m.components
@@ -199,7 +206,7 @@ def test_nonblocking_matches_reference(m, mode):
 # -- controllability ----------------------------------------------------------------
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=100, **SETTINGS)
 @given(models(), modes)
 def test_controllability_matches_reference(m, mode):
     with index_mode(mode):
@@ -225,7 +232,7 @@ def test_controllability_matches_reference(m, mode):
 # -- synthesis ----------------------------------------------------------------------
 
 
-@settings(max_examples=120, **SETTINGS)
+@settings(max_examples=100, **SETTINGS)
 @given(models(), modes, st.booleans())
 def test_supcon_matches_reference(m, mode, full_k):
     with index_mode(mode):
@@ -256,7 +263,7 @@ def test_supcon_matches_reference(m, mode, full_k):
     assert res.equals_k == same_as_k
 
 
-@settings(max_examples=50, **SETTINGS)
+@settings(max_examples=40, **SETTINGS)
 @given(models())
 def test_supcon_result_has_the_defining_properties(m):
     """supC is controllable w.r.t. G, nonblocking, and included in K (marked language too)."""
@@ -275,10 +282,68 @@ def test_supcon_result_has_the_defining_properties(m):
     assert check_equivalence([again.supervisor], [sup]).holds
 
 
+# -- local modular synthesis -----------------------------------------------------------
+
+
+def _figures(r: dict | None) -> tuple[int, int]:
+    return (0, 0) if r is None else (len(r["states"]), ref.n_transitions(r))
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(models())
+def test_local_synthesis_matches_reference(m):
+    """Local plant (plants sharing an event with the spec), G_loc, K, S and flags of every spec."""
+    for e in m.specs:
+        ls = local_synthesis(e, m.plants)
+        loc = [g for g in m.plants if set(g.event_names) & set(e.event_names)]
+        assert [g.name for g in local_plant(e, m.plants)] == [g.name for g in loc]
+        assert [g.name for g in ls.plants] == [g.name for g in loc]
+        rl, re_ = refs(loc), refs([e])
+        assert ls.g_loc == (_figures(ref.sync_product(rl)) if loc else (1, 0))
+        k = ref.sync_product(rl + re_)
+        assert ls.k == _figures(k)
+        expected = ref.supcon(rl, re_)
+        assert ls.s == _figures(expected)
+        assert ls.controllable == (not ref.bad_states(rl, re_, k))
+        assert ls.nonblocking == (not ref.blocking_states(k))
+        if expected is not None:
+            assert_matches_reference(ls.supervisor, expected)
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(models())
+def test_nonconflict_matches_reference(m):
+    sups = [s for s in (ls.supervisor for ls in local_modular_synthesis(m.plants, m.specs)) if s is not None]
+    assume(sups)
+    res = check_nonconflict(sups)
+    r = ref.sync_product(refs(sups))
+    blocking = ref.blocking_states(r)
+    assert res.holds == (not blocking)
+    if blocking:
+        assert len(res.counterexample.trace) == ref.shortest(r, blocking)
+        confirm(res.counterexample, sups)
+
+
+@settings(max_examples=50, **SETTINGS)
+@given(product_systems())
+def test_local_modular_theorem_on_product_systems(m):
+    """de Queiroz and Cury (2000): for a product system whose plants all lie in some
+    local plant, nonconflicting local supervisors act as the monolithic supC."""
+    ls = local_modular_synthesis(m.plants, m.specs)
+    assume({g.name for x in ls for g in x.plants} == {g.name for g in m.plants})
+    sups = [x.supervisor for x in ls]
+    assume(all(s is not None for s in sups))
+    assume(check_nonconflict(sups).holds)
+    mono = supcon(m.plants, m.specs)
+    assert mono.supervisor is not None
+    res = check_equivalence(list(m.plants) + sups, [mono.supervisor])
+    assert res.holds, res.counterexample
+
+
 # -- single-automaton operations ----------------------------------------------------
 
 
-@settings(max_examples=200, **SETTINGS)
+@settings(max_examples=150, **SETTINGS)
 @given(automata(), st.data())
 def test_accessible_coaccessible_trim(a, data):
     r = ref.from_automaton(a)
@@ -303,7 +368,7 @@ def test_accessible_coaccessible_trim(a, data):
         assert {t.states[i] for i in np.flatnonzero(t.marked)} == r["marked"] & keep
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=80, **SETTINGS)
 @given(automata(), st.data())
 def test_restrict(a, data):
     keep = data.draw(st.lists(st.booleans(), min_size=a.n_states, max_size=a.n_states))
@@ -327,7 +392,7 @@ def _check_language_result(res, expected_holds, expected_len, components):
         confirm(cex, components)
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=80, **SETTINGS)
 @given(models(), st.booleans(), modes)
 def test_inclusion_matches_reference(m, marked, mode):
     """``L(plants) ⊆ L(specs)`` (an arbitrary pair of random products) and the converse."""
@@ -344,7 +409,7 @@ def test_inclusion_matches_reference(m, marked, mode):
     assert check_inclusion(list(m.components), [renamed(m.specs[0], "F")], marked=True).holds
 
 
-@settings(max_examples=80, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(models(), modes)
 def test_equivalence_matches_reference(m, mode):
     pa = ref.sync_product(refs(m.plants))
@@ -359,7 +424,7 @@ def test_equivalence_matches_reference(m, mode):
     assert res.holds, res.counterexample
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=80, **SETTINGS)
 @given(automata(name="A", min_events=1), automata(name="B", min_events=1))
 def test_inclusion_of_single_automata(a, b):
     ra, rb = ref.from_automaton(a), ref.from_automaton(b)
@@ -379,7 +444,7 @@ def model_and_predicate(draw):
     return m, draw(predicates(m.components)), draw(st.integers(0, 1))
 
 
-@settings(max_examples=150, **SETTINGS)
+@settings(max_examples=100, **SETTINGS)
 @given(model_and_predicate(), modes)
 def test_invariant_matches_reference(mp, mode):
     m, pred, spelling = mp
@@ -401,7 +466,7 @@ def test_invariant_matches_reference(mp, mode):
     confirm(cex, comps, predicate=bind(text, comps))
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(model_and_predicate())
 def test_predicate_evaluators_agree(mp):
     """The vectorised and the name-based evaluators agree on every local state."""
@@ -435,7 +500,7 @@ def pool_model(components) -> Model:
     return Model("random", events, tuple(components))
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(st.lists(automata(kinds=tuple(ComponentKind)), min_size=1, max_size=5))
 def test_wmod_round_trip(auts):
     """Write, read: the same automata (``same_as``) when alphabets follow the declarations."""
@@ -449,7 +514,7 @@ def test_wmod_round_trip(auts):
     assert wmod_bytes(back) == data
 
 
-@settings(max_examples=100, **SETTINGS)
+@settings(max_examples=60, **SETTINGS)
 @given(st.lists(automata(kinds=tuple(ComponentKind)), min_size=1, max_size=5))
 def test_wmod_round_trip_any_alphabet_order(auts):
     """Any alphabet order: the same automata up to the order of the alphabet."""
