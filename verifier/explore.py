@@ -225,8 +225,9 @@ class StateSpace:
         )
 
 
-def _gather(L, rows, p, col):
-    o = L[rows, p] if rows is not None else L[:, p]
+def _gather(LT, rows, p, col):
+    """Local states of component ``p`` (on ``rows``, or all) and their targets in ``col``."""
+    o = LT[p] if rows is None else LT[p][rows]
     return o, col[o]
 
 
@@ -314,6 +315,7 @@ def explore(
         for a in range(start, end, chunk):
             b = min(a + chunk, end)
             L = space.local[a:b]
+            LT = np.ascontiguousarray(L.T)  # one contiguous row per component: fast column gathers
             K = index.keys[a:b]
             fid = np.arange(a, b, dtype=np.int32)
             base = None  # frontier rows to expand (None: all of them)
@@ -322,7 +324,7 @@ def explore(
             if mon_by_event:
                 viol = np.zeros(b - a, dtype=bool)
                 for j, mons in mon_by_event.items():
-                    en = {int(p): col[L[:, p]] >= 0 for p, col in zip(sp.participants[j], sp.columns[j])}
+                    en = {int(p): col[LT[p]] >= 0 for p, col in zip(sp.participants[j], sp.columns[j])}
                     for mi, m in mons:
                         ea = np.ones(b - a, dtype=bool)
                         for c in m.a:
@@ -343,14 +345,14 @@ def explore(
             for j in range(n_events):
                 parts = sp.participants[j]
                 cols = sp.columns[j]
-                o, nx = _gather(L, base, parts[0], cols[0])
+                o, nx = _gather(LT, base, parts[0], cols[0])
                 ok = nx >= 0
                 rows = np.flatnonzero(ok) if base is None else base[ok]
                 if rows.size == 0:
                     continue
                 olds, nxs = [o[ok]], [nx[ok]]
                 for p, col in zip(parts[1:], cols[1:]):
-                    o, nx = _gather(L, rows, p, col)
+                    o, nx = _gather(LT, rows, p, col)
                     ok = nx >= 0
                     if not ok.all():
                         rows, o, nx = rows[ok], o[ok], nx[ok]

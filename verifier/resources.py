@@ -100,11 +100,15 @@ class Limits:
         return cls(deadline=None if seconds is None else time.monotonic() + seconds, **kw)
 
     def exceeded(self, states: int) -> str | None:
-        """The reason to stop now, or None to go on."""
+        """The reason to stop now, or None to go on (memory is read at most every 0.2 s)."""
         if self.max_states is not None and states > self.max_states:
             return f"state limit reached ({self.max_states:,} states)"
-        if self.deadline is not None and time.monotonic() > self.deadline:
+        now = time.monotonic()
+        if self.deadline is not None and now > self.deadline:
             return "time limit reached"
+        if now - _LAST_MEMORY_CHECK[0] < 0.2:
+            return None
+        _LAST_MEMORY_CHECK[0] = now
         if self.memory_bytes is not None:
             if rss_bytes() > self.memory_bytes:
                 return f"memory limit reached ({self.memory_bytes / 2**30:.1f} GiB)"
@@ -116,3 +120,4 @@ class Limits:
 
 
 NO_LIMITS = Limits()
+_LAST_MEMORY_CHECK = [0.0]
