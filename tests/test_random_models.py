@@ -534,15 +534,7 @@ def test_wmod_round_trip_any_alphabet_order(auts):
     assert all(a.same_as(b) for a, b in zip(back.components, again.components))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "wmod: the reader orders a component's alphabet by the module's EventDeclList, so a component "
-        "whose alphabet is in another order does not come back same_as() the one written (the docstring "
-        "of verifier.wmod and issue 2 item 3 promise it does); Model.from_components itself declares "
-        "events in first-appearance order, so two components (a, c) and (b, c) suffice"
-    ),
-)
+# Alphabet order is immaterial: Automaton.same_as compares alphabets as sets (columns permuted).
 def test_wmod_round_trip_same_as_with_alphabet_out_of_declaration_order():
     a, b, c = Event("a"), Event("b"), Event("c")
     k1 = Automaton.from_transitions("K1", ComponentKind.PLANT, [a, c], ["0"], "0", [("0", "a", "0")])
@@ -550,4 +542,4 @@ def test_wmod_round_trip_same_as_with_alphabet_out_of_declaration_order():
     model = Model.from_components("m", [k1, k2])  # declares a, c, b
     back = read_wmod("m.wmod", data=wmod_bytes(model))
     assert back["K1"].same_as(k1)
-    assert back["K2"].same_as(k2)  # fails: K2 comes back with alphabet (c, b)
+    assert back["K2"].same_as(k2)  # K2 comes back with alphabet (c, b): same automaton

@@ -330,14 +330,17 @@ class Automaton:
         return arr
 
     def same_as(self, other: "Automaton") -> bool:
-        """Structural equality: same name, kind, alphabet, state names, initial, table, marking, propositions."""
+        """Structural equality: name, kind, alphabet (as a set: column order is immaterial),
+        state names, initial state, transitions, marking and propositions."""
+        if set(self.events) != set(other.events) or len(self.events) != len(other.events):
+            return False
+        perm = [other.event_index(e.name) for e in self.events]
         return (
             self.name == other.name
             and self.kind == other.kind
-            and self.events == other.events
             and tuple(self.states) == tuple(other.states)
             and self.initial == other.initial
-            and np.array_equal(self.delta, other.delta)
+            and np.array_equal(self.delta, other.delta[:, perm])
             and np.array_equal(self.marked, other.marked)
             and self.propositions.keys() == other.propositions.keys()
             and all(np.array_equal(v, other.propositions[k]) for k, v in self.propositions.items())
