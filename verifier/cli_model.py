@@ -110,8 +110,12 @@ JSON_OPT = click.option(
 @JSON_OPT
 @click.option("--only", multiple=True, help="Run only the checks with these names.")
 @click.option("--stop-early", is_flag=True, help="Stop each search at its first counterexample (state counts partial).")
+@click.option("--junit", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a JUnit XML report (one testcase per check).")
+@click.option("--sarif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a SARIF 2.1.0 log.")
+@click.option("--markdown", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a Markdown summary (e.g. $GITHUB_STEP_SUMMARY).")
+@click.option("--html", "html_dir", type=click.Path(file_okay=False, path_type=Path), default=None, help="Also write a self-contained HTML report, DIR/index.html.")
 @_common_limits
-def check_cmd(properties, json_out, only, stop_early, limit_states, timeout, quiet, states_mode):
+def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, html_dir, limit_states, timeout, quiet, states_mode):
     """Run the checks of a property file (TOML) and report one row per check.
 
     Exit 0 if every check holds, 1 if one fails, 2 on bad input or internal
@@ -131,14 +135,18 @@ def check_cmd(properties, json_out, only, stop_early, limit_states, timeout, qui
         prog.clear()
         outcomes.append(out)
     code = _exit_code(outcomes)
+    doc = {
+        "properties": str(properties),
+        "checks": [o.to_json(states=states_mode) for o in outcomes],
+        "seconds": round(time.monotonic() - t0, 3),
+        "peak_memory_bytes": peak_rss_bytes(),
+        "exit_code": code,
+    }
+    if junit or sarif or markdown or html_dir:
+        from .reports import write_all  # reports of the JSON doc (issue 7)
+
+        write_all(doc, junit=junit, sarif=sarif, markdown=markdown, html=html_dir, outcomes=outcomes)
     if json_out is not None:
-        doc = {
-            "properties": str(properties),
-            "checks": [o.to_json(states=states_mode) for o in outcomes],
-            "seconds": round(time.monotonic() - t0, 3),
-            "peak_memory_bytes": peak_rss_bytes(),
-            "exit_code": code,
-        }
         _emit_json(doc, json_out)
         if json_out != "-" and not quiet:
             _print_outcomes(outcomes, states=states_mode)
