@@ -31,6 +31,7 @@ not used with grouped products.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -84,8 +85,13 @@ def group_components(
     max_group_states: int = 20_000,
     target_space: int = DENSE_LIMIT,
     min_gain: float = 0.5,
+    time_budget: float = 1.0,
+    neighbours: int = 3,
 ):
     """Choose groups of ``components`` to pre-compose (see the module docstring).
+
+    ``time_budget`` bounds the seconds spent evaluating merges (heuristic:
+    the choice only affects speed, never results, so it may stop anywhere).
 
     Returns
     -------
@@ -95,38 +101,51 @@ def group_components(
     """
     comps = tuple(components)
     groups = [_Group((i,), a, np.arange(a.n_states, dtype=np.int64)[:, None]) for i, a in enumerate(comps)]
-    cache: dict[tuple[tuple[int, ...], tuple[int, ...]], _Group | None] = {}
+    cache: dict[tuple[tuple[int, ...], tuple[int, ...]], int | None] = {}
 
-    def merged(g, h):
+    def merged_size(g, h):
+        """Reachable states of g || h (None beyond the cap); counted, not built."""
         key = (g.members, h.members) if g.members < h.members else (h.members, g.members)
         if key not in cache:
             if g.size * h.size > max_group_states * 64:
                 cache[key] = None
             else:
-                cache[key] = _merge(g, h, max_group_states)
+                from .explore import explore
+
+                space = explore(SyncProduct([g.automaton, h.automaton]), max_states=max_group_states)
+                cache[key] = space.n_states if space.complete else None
         return cache[key]
 
+    deadline = time.monotonic() + time_budget
     while math.prod(g.size for g in groups) > target_space and len(groups) > 1:
         cands = []
-        for i, g in enumerate(groups):
-            for h in groups[i + 1 :]:
-                if not (g.events & h.events):
-                    continue
-                m = merged(g, h)
-                if m is not None:
-                    cands.append((m.size / (g.size * h.size), id(g), id(h), g, h, m))
+        pairs = set()
+        for g in groups:
+            # (heuristic) evaluate only each group's most coupled neighbours (Jaccard of alphabets)
+            near = sorted(
+                (h for h in groups if h is not g and g.events & h.events),
+                key=lambda h: -len(g.events & h.events) / len(g.events | h.events),
+            )[:neighbours]
+            for h in near:
+                pairs.add((g, h) if id(g) < id(h) else (h, g))
+        for g, h in pairs:
+            if time.monotonic() > deadline and (min(g.members, h.members), max(g.members, h.members)) not in cache:
+                continue
+            m = merged_size(g, h)
+            if m is not None:
+                cands.append((m / (g.size * h.size), min(g.members, h.members), max(g.members, h.members), g, h))
         cands = [c for c in cands if c[0] <= min_gain]
         if not cands:
             break
         # merge a maximal set of disjoint good pairs per round (best first)
-        cands.sort(key=lambda c: c[:3])
+        cands.sort(key=lambda c: c[:3])  # deterministic: ratio, then member indices
         used: set[int] = set()
         merged_now = []
-        for ratio, _, _, g, h, m in cands:
+        for ratio, _, _, g, h in cands:
             if id(g) in used or id(h) in used:
                 continue
             used.update((id(g), id(h)))
-            merged_now.append(m)
+            merged_now.append(_merge(g, h, max_group_states))
             if math.prod(x.size for x in groups if id(x) not in used) * math.prod(x.size for x in merged_now) <= target_space:
                 break
         groups = [x for x in groups if id(x) not in used] + merged_now
