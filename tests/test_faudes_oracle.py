@@ -281,3 +281,15 @@ def test_auv_local_synthesis_matches_faudes(auv, auv_events, spec):
     assert same_language(ls.supervisor, theirs)
     assert bool(faudes.IsControllable(gp, contr, faudes.Parallel(gp, ge))) == ls.controllable
     assert bool(faudes.IsNonblocking(k)) == ls.nonblocking
+
+
+@pytest.mark.slow
+def test_auv_local_supervisors_are_nonconflicting_for_faudes(auv):
+    """faudes' own nonconflict check of the 58 local supervisors (about 5 minutes)."""
+    from verifier.modular import check_nonconflict, local_modular_synthesis
+
+    sups = [ls.supervisor for ls in local_modular_synthesis(auv.plants, auv.specifications)]
+    vec = faudes.GeneratorVector()
+    for s in sups:
+        vec.Append(to_faudes(s))
+    assert bool(faudes.IsNonblocking(vec)) == check_nonconflict(sups).holds

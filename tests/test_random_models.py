@@ -38,6 +38,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 import verifier.explore as explore_mod
+import verifier.grouping as grouping_mod
 import verifier.statespace as statespace
 from verifier.automaton import MARKING, Automaton, ComponentKind, Event, EventKind, accessible, coaccessible, is_nonblocking_automaton, restrict, trim
 from verifier.controllability import check_controllability
@@ -47,6 +48,8 @@ from verifier.model import Model
 from verifier.modular import check_nonconflict, local_modular_synthesis, local_plant, local_synthesis
 from verifier.nonblocking import check_nonblocking
 from verifier.predicate import bind
+from verifier.resources import Limits
+from verifier.errors import LimitReached
 from verifier.product import product
 from verifier.result import Verdict
 from verifier.synthesis import supcon
@@ -135,6 +138,15 @@ def assert_matches_reference(eng: Automaton, r: dict):
         assert p == state_name(q), f"state {p} corresponds to reference state {q}"
 
 
+# -- strategies local to this file ---------------------------------------------------
+
+
+@st.composite
+def model_and_predicate(draw):
+    m = draw(models())
+    return m, draw(predicates(m.components)), draw(st.integers(0, 1))
+
+
 # -- product ------------------------------------------------------------------------
 
 
@@ -181,12 +193,23 @@ def test_product_is_independent_of_component_order(m, rnd):
 # -- nonblocking --------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def grouping_everywhere():
+    """Make :mod:`verifier.grouping` merge coupled components even in small models.
+
+    By default it merges only until the key space fits the dense index, which
+    small models always do, so ``grouping=True`` would change nothing.
+    """
+    with mock.patch.dict(grouping_mod.group_components.__kwdefaults__, {"target_space": 1}):
+        yield
+
+
 @settings(max_examples=100, **SETTINGS)
-@given(models(), modes)
-def test_nonblocking_matches_reference(m, mode):
+@given(models(), modes, st.booleans())
+def test_nonblocking_matches_reference(m, mode, grouped):
     comps = m.components
-    with index_mode(mode):
-        res = check_nonblocking(comps)
+    with index_mode(mode), (grouping_everywhere() if grouped else contextlib.nullcontext()):
+        res = check_nonblocking(comps, grouping=grouped)
     r = ref.sync_product(refs(comps))
     blocking = ref.blocking_states(r)
     assert (res.states, res.transitions) == (len(r["states"]), ref.n_transitions(r))
@@ -280,6 +303,65 @@ def test_supcon_result_has_the_defining_properties(m):
     again = supcon(m.plants, [sup], name="again")
     assert again.supervisor is not None and again.controllable and again.nonblocking
     assert check_equivalence([again.supervisor], [sup]).holds
+
+
+# -- limits and early stops ------------------------------------------------------------
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(models(), st.integers(0, 60))
+def test_state_limit_gives_unknown_exactly_when_exceeded(m, k):
+    """``max_states=k``: UNKNOWN iff the product has more than k states (else the full answer)."""
+    comps = m.components
+    rp, rs = refs(m.plants), refs(m.specs)
+    r = ref.sync_product(rp + rs)
+    over = len(r["states"]) > k
+    lim = Limits(max_states=k)
+    nb = check_nonblocking(comps, limits=lim)
+    assert (nb.verdict is Verdict.UNKNOWN) == over
+    if over:
+        assert nb.reason and "state limit" in nb.reason and nb.counterexample is None
+        with pytest.raises(LimitReached):
+            product(comps, max_states=k)
+    else:
+        assert nb.verdict is check_nonblocking(comps).verdict
+        assert product(comps, max_states=k).n_states == len(r["states"])
+    # controllability: a violation found before the limit is still a (shortest) failure
+    c = check_controllability(m.plants, m.specs, limits=lim)
+    bad = ref.bad_states(rp, rs, r)
+    if not over:
+        assert c.verdict is (Verdict.FAIL if bad else Verdict.PASS)
+    elif c.verdict is Verdict.FAIL:
+        assert len(c.counterexample.trace) == ref.shortest(r, bad)
+        confirm(c.counterexample, comps)
+    else:
+        assert c.verdict is Verdict.UNKNOWN
+    syn = supcon(m.plants, m.specs, full_k=True, limits=lim)
+    assert syn.complete == (not over)
+    if over:
+        assert syn.supervisor is None and syn.reason
+
+
+@settings(max_examples=60, **SETTINGS)
+@given(model_and_predicate())
+def test_stop_early_still_gives_shortest_counterexamples(mp):
+    m, pred, spelling = mp
+    comps = list(m.components)
+    rc = refs(comps)
+    r = ref.sync_product(rc)
+    text = render(pred, spelling)
+    bad = ref.violating_states(rc, r, pred)
+    res = check_invariant(comps, text, stop_early=True)
+    assert res.verdict is (Verdict.FAIL if bad else Verdict.PASS)
+    if bad:
+        assert len(res.counterexample.trace) == ref.shortest(r, bad)
+        confirm(res.counterexample, comps, predicate=bind(text, comps))
+    unc = ref.bad_states(rc[: len(m.plants)], rc[len(m.plants):], r)
+    res = check_controllability(m.plants, m.specs, stop_early=True)
+    assert res.verdict is (Verdict.FAIL if unc else Verdict.PASS)
+    if unc:
+        assert len(res.counterexample.trace) == ref.shortest(r, unc)
+        confirm(res.counterexample, comps)
 
 
 # -- local modular synthesis -----------------------------------------------------------
@@ -436,12 +518,6 @@ def test_inclusion_of_single_automata(a, b):
 
 
 # -- invariants ---------------------------------------------------------------------
-
-
-@st.composite
-def model_and_predicate(draw):
-    m = draw(models())
-    return m, draw(predicates(m.components)), draw(st.integers(0, 1))
 
 
 @settings(max_examples=100, **SETTINGS)
