@@ -593,29 +593,36 @@ def test_wmod_round_trip(auts):
 @settings(max_examples=60, **SETTINGS)
 @given(st.lists(automata(kinds=tuple(ComponentKind)), min_size=1, max_size=5))
 def test_wmod_round_trip_any_alphabet_order(auts):
-    """Any alphabet order: the same automata up to the order of the alphabet."""
+    """Any alphabet order: the reader sorts alphabets in declaration order, and
+    ``same_as`` treats the alphabet as a set, so the automata still compare equal."""
     model = Model.from_components("random", [renamed(a, f"K{i}") for i, a in enumerate(auts)])
     data = wmod_bytes(model)
     back = read_wmod("random.wmod", data=data)
     assert back.component_names() == model.component_names()
     for a, b in zip(model.components, back.components):
+        assert a.same_as(b) and b.same_as(a)
+        # spelled out, independently of same_as
         assert b.kind is a.kind and set(b.events) == set(a.events)
         assert tuple(b.states) == tuple(a.states) and b.initial == a.initial
         assert set(b.transition_list()) == set(a.transition_list())
         assert np.array_equal(b.marked, a.marked)
     for name, e in model.events.items():
         assert back.events[name] == e
-    # what was read is a fixpoint of write-then-read
-    again = read_wmod("again.wmod", data=wmod_bytes(back))
-    assert all(a.same_as(b) for a, b in zip(back.components, again.components))
+    # what was read is a fixpoint of write-then-read, byte for byte
+    assert wmod_bytes(read_wmod("again.wmod", data=wmod_bytes(back))) == wmod_bytes(back)
 
 
-# Alphabet order is immaterial: Automaton.same_as compares alphabets as sets (columns permuted).
-def test_wmod_round_trip_same_as_with_alphabet_out_of_declaration_order():
+def test_wmod_round_trip_with_alphabet_out_of_declaration_order():
+    # Regression (was an xfail): Model.from_components declares a, c, b, so K2's
+    # alphabet (b, c) comes back as (c, b); same_as compares alphabets as sets.
     a, b, c = Event("a"), Event("b"), Event("c")
     k1 = Automaton.from_transitions("K1", ComponentKind.PLANT, [a, c], ["0"], "0", [("0", "a", "0")])
     k2 = Automaton.from_transitions("K2", ComponentKind.PLANT, [b, c], ["0", "1"], "0", [("0", "b", "1"), ("1", "c", "0")])
-    model = Model.from_components("m", [k1, k2])  # declares a, c, b
+    model = Model.from_components("m", [k1, k2])
     back = read_wmod("m.wmod", data=wmod_bytes(model))
+    assert back["K2"].event_names == ("c", "b")
     assert back["K1"].same_as(k1)
-    assert back["K2"].same_as(k2)  # K2 comes back with alphabet (c, b): same automaton
+    assert back["K2"].same_as(k2)
+    # same_as still sees a real difference in the table
+    k2x = Automaton.from_transitions("K2", ComponentKind.PLANT, [b, c], ["0", "1"], "0", [("0", "c", "1"), ("1", "b", "0")])
+    assert not back["K2"].same_as(k2x)
