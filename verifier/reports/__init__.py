@@ -1,0 +1,101 @@
+"""Reports of a check run, written from the JSON document of ``verifier check --json``.
+
+Design note
+-----------
+Every writer is a pure function of that document (plus the input files it
+names: the property file for line numbers, the model files for pictures),
+so reports can be regenerated from a saved JSON file and never depend on
+engine objects:
+
+=================  ===================================================
+module             output
+=================  ===================================================
+:mod:`.junit`      JUnit XML, one testcase per check (CI test panels)
+:mod:`.sarif`      SARIF 2.1.0 (code scanning: model file + component)
+:mod:`.markdown`   a Markdown summary (CI job summaries)
+:mod:`.html`       a self-contained HTML page with step tables and SVGs
+=================  ===================================================
+
+:func:`write_all` is the one entry point the ``check`` command calls.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..errors import VerifierError
+from .html import html_page, write_html
+from .junit import junit_xml, write_junit
+from .markdown import markdown_summary, write_markdown
+from .sarif import sarif_log, write_sarif
+
+__all__ = [
+    "ReportError",
+    "write_all",
+    "junit_xml",
+    "write_junit",
+    "sarif_log",
+    "write_sarif",
+    "markdown_summary",
+    "write_markdown",
+    "html_page",
+    "write_html",
+]
+
+
+class ReportError(VerifierError):
+    """A report file cannot be written."""
+
+
+def write_all(
+    doc: Mapping[str, Any],
+    *,
+    junit: str | Path | None = None,
+    sarif: str | Path | None = None,
+    markdown: str | Path | None = None,
+    html: str | Path | None = None,
+    outcomes: Sequence[Any] | None = None,
+) -> list[Path]:
+    """Write every report that has a destination.
+
+    Parameters
+    ----------
+    doc : mapping
+        The JSON document of ``verifier check``.
+    junit, sarif, markdown : path, optional
+        Files to write.
+    html : path, optional
+        A directory; the page is ``html/index.html``.
+    outcomes : sequence of Outcome, optional
+        The outcomes behind ``doc``, to locate each check's model file and
+        property-file line without re-reading the property file.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    ReportError
+        A destination cannot be written.
+    """
+    written = []
+    jobs = [
+        (junit, lambda p: write_junit(doc, p, outcomes=outcomes)),
+        (sarif, lambda p: write_sarif(doc, p, outcomes=outcomes)),
+        (markdown, lambda p: write_markdown(doc, p, outcomes=outcomes)),
+        (html, lambda p: write_html(doc, p, outcomes=outcomes)),
+    ]
+    for dest, job in jobs:
+        if dest is None:
+            continue
+        try:
+            if dest is not html:
+                Path(dest).parent.mkdir(parents=True, exist_ok=True)
+            written.append(job(Path(dest)))
+        except OSError as exc:
+            raise ReportError(f"{dest}: cannot write report: {exc.strerror or exc}") from None
+    return written
