@@ -278,3 +278,6 @@ def run_check(spec: CheckSpec, ctx: Context | None = None, model: Model | None =
     except VerifierError as exc:
         return Outcome(spec, None, error=str(exc))
     return _apply_expect(out)
+
+
+from . import mission_checks as _mission_checks  # noqa: E402,F401  (registers the mission kinds)
