@@ -26,7 +26,7 @@ certificate says so, bad in the last).
 
 File format (``format: verifier-certificate``, ``version: 1``)::
 
-    {"model": {"path": ..., "sha256": ...} or {"embedded": <wmod text>, "sha256": ...},
+    {"model": {"path": ..., "absolute": ..., "sha256": ...} or {"embedded": <wmod text>, "sha256": ...},
      "property": {"kind": "controllable", "plants": [...], "specs": [...], "predicate": null},
      "proof": {"kind": "invariant", "k": 1, "simple_path": false, "lemmas": 530},
      "encoding": {...}, "engine": {...},
@@ -152,7 +152,7 @@ def certificate_dict(
     comps = tuple(plants) + tuple(specs)
     if model_file is not None:
         data = Path(model_file).read_bytes()
-        model = {"path": str(model_file), "sha256": _sha256(data)}
+        model = {"path": str(model_file), "absolute": str(Path(model_file).resolve()), "sha256": _sha256(data)}
     else:
         from .model import Model
         from .wmod import wmod_bytes
@@ -259,6 +259,9 @@ def _model_bytes(cert: dict, cert_path: Path, model_override: str | Path | None)
         return model["embedded"].encode("utf-8"), "<embedded>"
     p = Path(model["path"])
     candidates = [p] if p.is_absolute() else [p, cert_path.parent / p]
+    if isinstance(model.get("absolute"), str):
+        candidates.append(Path(model["absolute"]))
+    candidates.append(cert_path.parent / p.name)
     for cand in candidates:
         if cand.is_file():
             return cand.read_bytes(), str(cand)
@@ -570,7 +573,7 @@ def validate(
             s.append_formula(cls)
             ok = not s.solve(assumptions=[b])
         checks.append(Check("property", ok, "the invariant implies the property" if ok else "a state of the invariant is bad"))
-        return done(ok, "valid" if ok else "the invariant does not imply the property")
+        return done(ok, "every obligation holds" if ok else "the invariant does not imply the property")
 
     # k-induction: base case up to k-1, step case with k
     k = int(proof.get("k", 1))
@@ -601,4 +604,4 @@ def validate(
         s.append_formula(cls)
         ok = not s.solve(assumptions=[b])
     checks.append(Check("step", ok, f"the property is {k}-inductive" if ok else f"the step case fails for k = {k}"))
-    return done(ok, "valid" if ok else "the step case fails")
+    return done(ok, "every obligation holds" if ok else "the step case fails")

@@ -349,6 +349,9 @@ class Encoding:
                         self._undefined.append((c, q, j))
         self._blocked = sorted(blocked)
         self._node_ids: dict[Formula, int] = {}
+        self._xtab: dict[int, list[list[int]]] = {}
+        self._xflat: dict[int, np.ndarray] = {}
+        self._offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(np.int64)
         self._true = self.pool.id(("true", 0))
 
     # -- variables --------------------------------------------------------------------
@@ -357,9 +360,17 @@ class Encoding:
     def k(self) -> int:
         return len(self.components)
 
+    def _table(self, t: int) -> list[list[int]]:
+        tab = self._xtab.get(t)
+        if tab is None:
+            tab = [[self.pool.id((("x", c, q), t)) for q in range(n)] for c, n in enumerate(self.sizes)]
+            self._xtab[t] = tab
+            self._xflat[t] = np.array([v for row in tab for v in row], dtype=np.int64)
+        return tab
+
     def x(self, c: int, q: int, t: int) -> int:
         """Variable "component ``c`` is in state ``q`` at time ``t``"."""
-        return self.pool.id((("x", c, q), t))
+        return self._table(t)[c][q]
 
     def e(self, j: int, t: int) -> int:
         """Variable "event ``j`` is the event of step ``t`` (from time t to t+1)"."""
@@ -380,11 +391,13 @@ class Encoding:
 
     def cube_lits(self, cube: Iterable[Atom], t: int) -> list[int]:
         """Positive literals of the atoms of ``cube`` at time ``t``."""
-        return [self.x(c, q, t) for c, q in cube]
+        tab = self._table(t)
+        return [tab[c][q] for c, q in cube]
 
     def clause_lits(self, cube: Iterable[Atom], t: int) -> list[int]:
         """The clause blocking ``cube`` (negated atoms) at time ``t``."""
-        return [-self.x(c, q, t) for c, q in cube]
+        tab = self._table(t)
+        return [-tab[c][q] for c, q in cube]
 
     # -- clauses ----------------------------------------------------------------------
 
@@ -423,6 +436,8 @@ class Encoding:
         component keeps its state.
         """
         x, e, m = self.x, self.e, self.m
+        if not self.events:
+            return [[]]  # no event: no step at all
         out = self._exactly_one([e(j, t) for j in range(len(self.events))])
         for j in self._blocked:
             out.append([-e(j, t)])
@@ -439,6 +454,16 @@ class Encoding:
             for q in range(n):
                 out.append([mc, -x(c, q, t), x(c, q, t + 1)])
         return out
+
+    def guarded_step(self, t: int, guard: int) -> list[list[int]]:
+        """:meth:`step` with every clause guarded by ``-guard``: the step holds only under ``guard``.
+
+        Engines that ask questions about a single state in a solver that also
+        holds the transition relation (IC3's frame solvers) need this: with an
+        unguarded relation a state without successors (a deadlock) would be
+        invisible to them.
+        """
+        return [[-guard] + cl for cl in self.step(t)]
 
     def formula(self, f: Formula, t: int) -> tuple[int, list[list[int]]]:
         """A literal equivalent to ``f`` at time ``t`` and the Tseitin clauses defining it.
@@ -491,13 +516,15 @@ class Encoding:
 
     def state_at(self, arr: np.ndarray, t: int) -> tuple[int, ...]:
         """Decode every component's state at time ``t``."""
-        out = []
-        for c, n in enumerate(self.sizes):
-            qs = [q for q in range(n) if arr[self.x(c, q, t)]]
-            if len(qs) != 1:
-                raise AssertionError(f"decoding: component {self.names[c]} has {len(qs)} states at time {t}")
-            out.append(qs[0])
-        return tuple(out)
+        self._table(t)
+        bits = arr[self._xflat[t]]
+        pos = np.flatnonzero(bits)
+        if pos.size != self.k:
+            raise AssertionError(f"decoding: {pos.size} atoms true at time {t} for {self.k} components")
+        comp = np.searchsorted(self._offsets, pos, side="right") - 1
+        if not np.array_equal(comp, np.arange(self.k)):
+            raise AssertionError(f"decoding: a component has no or several states at time {t}")
+        return tuple((pos - self._offsets[:-1]).tolist())
 
     def event_at(self, arr: np.ndarray, t: int) -> int:
         js = [j for j in range(len(self.events)) if arr[self.e(j, t)]]

@@ -31,7 +31,9 @@ implementation IC3ref (``IC3.cpp``).  IC3 keeps a sequence of frames
   copy follows from ``F_i ∧ T`` moves to ``F_{i+1}``.
 
 One solver per frame (IC3ref's ``consecution`` solvers): solver ``i`` holds
-``T``, the validity of the one-hot encoding at both times, the clauses of
+``T`` guarded by an activation literal (required: the transition relation of
+a product is partial, and a state without successors -- a deadlock -- must
+still be found by ``F_k ∧ ¬P``), the validity of the one-hot encoding at both times, the clauses of
 ``F_j`` for ``j ≥ i`` (frames are delta-encoded: a clause is stored at the
 highest level where it holds) and, once frame ``i`` is below the frontier,
 ``P``.  Temporary clauses (``¬c`` in consecution) are guarded by a fresh
@@ -44,10 +46,9 @@ the clause of a cube is the disjunction of its negated atoms.
 
 Limitations (roughly in descending order)
 ------------------------------------------
-* Predecessors are not lifted (the transition relation is partial, so
-  ternary-simulation lifting does not apply directly): obligations below the
-  frontier are full states.  Generalisation makes up for it on the models of
-  this toolkit; deep counterexamples through wide state spaces are slow.
+* Predecessor lifting is structural and per event (:meth:`IC3.lift_predecessor`):
+  a component is either fixed or free in a cube, never "in one of these
+  states", so a lifted cube can be larger than necessary.
 * No counterexamples to generalisation (CTGs, Hassan et al. 2013).
 * Counterexamples are not shortest; :mod:`verifier.sat_engine` re-runs BMC
   up to their length to shorten them.
@@ -105,6 +106,8 @@ class IC3:
     max_frames : int
     mic_attempts : int
         Failed literal-dropping attempts before generalisation stops (IC3ref: 3).
+    lift : bool
+        Lift predecessors to cubes (:meth:`lift_predecessor`, heuristic).
     """
 
     def __init__(
@@ -116,8 +119,10 @@ class IC3:
         deadline: float | None = None,
         max_frames: int = 200,
         mic_attempts: int = 3,
+        lift: bool = True,
     ):
         self.problem = problem
+        self.lift = lift
         self.enc = enc = problem.encoding
         self.solver_name = solver
         self.deadline = deadline
@@ -126,7 +131,9 @@ class IC3:
         self.lemmas = tuple(lemmas.cubes)
         self.init = enc.initial_state()
         self.p0, pdefs = enc.formula(problem.good, 0)
-        base = enc.constants() + enc.valid(0) + enc.step(0) + enc.valid(1) + pdefs
+        # T is guarded (required): a bad state without successors must stay visible to F_k ∧ ¬P
+        self.t_act = enc.pool.id(("ic3-T", 0))
+        base = enc.constants() + enc.valid(0) + enc.guarded_step(0, self.t_act) + enc.valid(1) + pdefs
         base += [enc.clause_lits(cb, 0) for cb in self.lemmas]
         base += [enc.clause_lits(cb, 1) for cb in self.lemmas]
         self._base = base
@@ -188,7 +195,7 @@ class IC3:
         atoms = sorted(cube)
         primed = enc.cube_lits(atoms, 1)
         try:
-            sat = self._solve(s, [act] + primed)
+            sat = self._solve(s, [act, self.t_act] + primed)
             if sat:
                 arr = enc.model_array(s.get_model())
                 return False, (self._state_cube(arr, 0), enc.event_at(arr, 0))
@@ -208,6 +215,34 @@ class IC3:
         core = set(self.lifter.get_core() or ())
         out = frozenset(a for a, lit in zip(atoms, lits) if lit in core)
         return out if out else state_cube
+
+    def lift_predecessor(self, pred: frozenset, event: int, succ: frozenset) -> frozenset:
+        """Drop the atoms of a predecessor state that its step into ``succ`` does not depend on.
+
+        For one event the step is a product of per-component steps, so lifting
+        is structural (no SAT call): a component outside the event's alphabet
+        keeps its state and is needed only if ``succ`` constrains it; a
+        participant is needed unless every one of its states enables the event
+        and lands where ``succ`` wants it.  Every state of the lifted cube has
+        the event enabled and a successor in ``succ`` (required for soundness
+        of the counterexample chain).
+        """
+        enc = self.enc
+        want = dict(succ)
+        state = dict(pred)
+        parts = set(enc.participants[event])
+        name = enc.events[event].name
+        keep = []
+        for c, q in state.items():
+            if c not in parts:
+                if c in want:
+                    keep.append((c, q))
+                continue
+            a = enc.components[c]
+            col = a.delta[:, a.event_index(name)]
+            if (col < 0).any() or (c in want and (col != want[c]).any()):
+                keep.append((c, q))
+        return frozenset(keep)
 
     def _fix_init(self, g: frozenset, cube: frozenset) -> frozenset:
         """Make sure ``g`` (a sub-cube of ``cube``) excludes the initial state (required)."""
@@ -278,6 +313,8 @@ class IC3:
                 pred, event = info
                 if ob.level - 1 == 0:
                     raise _Counterexample([event] + self._chain(ob))
+                if self.lift:
+                    pred = self.lift_predecessor(pred, event, ob.cube)
                 push(_Obligation(pred, ob.level - 1, ob.depth + 1, ob, event))
                 push(ob)
                 continue
@@ -328,7 +365,7 @@ class IC3:
             for cube in list(self.frames[i]):
                 if self.deadline is not None and time.monotonic() >= self.deadline:
                     raise Timeout()
-                if not self._solve(self.solvers[i], enc.cube_lits(sorted(cube), 1)):
+                if not self._solve(self.solvers[i], [self.t_act] + enc.cube_lits(sorted(cube), 1)):
                     self.frames[i].remove(cube)
                     self.frames[i + 1].append(cube)
                     self.solvers[i + 1].add_clause(enc.clause_lits(cube, 0))
@@ -427,7 +464,8 @@ def shrink_invariant(
     sel = [enc.pool.id(("shrink-sel", i)) for i in range(len(cubes))]
     index = {v: i for i, v in enumerate(sel)}
     p0, pdefs = enc.formula(problem.good, 0)
-    base = enc.constants() + enc.valid(0) + enc.step(0) + enc.valid(1) + pdefs
+    t_act = enc.pool.id(("shrink-T", 0))
+    base = enc.constants() + enc.valid(0) + enc.guarded_step(0, t_act) + enc.valid(1) + pdefs
     with Solver(name=solver, bootstrap_with=base) as s:
         for v, cb in zip(sel, cubes):
             s.add_clause([-v] + enc.clause_lits(cb, 0))
@@ -438,7 +476,7 @@ def shrink_invariant(
         work = list(keep)
         while work:
             i = work.pop()
-            r = solve_until(s, sel + enc.cube_lits(sorted(cubes[i]), 1), deadline)
+            r = solve_until(s, sel + [t_act] + enc.cube_lits(sorted(cubes[i]), 1), deadline)
             if r is None or r:  # deadline, or not inductive (cannot happen for an invariant)
                 return cubes
             for v in s.get_core():
