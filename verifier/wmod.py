@@ -41,306 +41,25 @@ from pathlib import Path
 from lxml import etree
 
 from .automaton import MARKING, Automaton, ComponentKind, Event, EventKind
-from .errors import ModelError, UnsupportedError
 from .model import Model
-from .xmlsafe import local_name, parse_xml
+from .wmod_compile import COMPONENT_KINDS, EVENT_KINDS, NS, NS_BASE, compile_module
+from .xmlsafe import parse_xml
 
 __all__ = ["read_wmod", "write_wmod", "wmod_bytes", "NS", "NS_BASE"]
 
-NS = "http://waters.sourceforge.net/xsd/module"
-NS_BASE = "http://waters.sourceforge.net/xsd/base"
+_KIND_NAMES = {v: k for k, v in COMPONENT_KINDS.items()}
+_EVENT_KIND_NAMES = {v: k for k, v in EVENT_KINDS.items()}
 
-_EVENT_KINDS = {
-    "CONTROLLABLE": EventKind.CONTROLLABLE,
-    "UNCONTROLLABLE": EventKind.UNCONTROLLABLE,
-    "PROPOSITION": EventKind.PROPOSITION,
-}
-_COMPONENT_KINDS = {
-    "PLANT": ComponentKind.PLANT,
-    "SPEC": ComponentKind.SPEC,
-    "SUPERVISOR": ComponentKind.SUPERVISOR,
-    "PROPERTY": ComponentKind.PROPERTY,
-}
-_KIND_NAMES = {v: k for k, v in _COMPONENT_KINDS.items()}
-_EVENT_KIND_NAMES = {v: k for k, v in _EVENT_KINDS.items()}
-
-# Constructs of the Waters schema that the flat reader does not compile (yet).
-_PARAMETERISED = {
-    "ForeachComponent",
-    "ForeachEvent",
-    "ForeachEventAlias",
-    "IndexedIdentifier",
-    "QualifiedIdentifier",
-    "ConstantAliasList",
-    "ConstantAlias",
-    "EventAliasList",
-    "EventAlias",
-    "Instance",
-    "ParameterBinding",
-    "RangeList",
-    "GroupNode",
-    "VariableComponent",
-    "GuardActionBlock",
-    "ModuleSequence",
-    "BinaryExpression",
-    "UnaryExpression",
-    "EnumSetExpression",
-}
-_GEOMETRY = {
-    "PointGeometry",
-    "LabelGeometry",
-    "SplineGeometry",
-    "StartPointGeometry",
-    "EndPointGeometry",
-    "InitialArrowGeometry",
-    "BoxGeometry",
-    "ColorGeometry",
-    "Point",
-    "Box",
-    "Color",
-}
-
-
-def _truth(value: str | None, default: bool, el, path) -> bool:
-    if value is None:
-        return default
-    v = value.strip().lower()
-    if v in ("true", "1"):
-        return True
-    if v in ("false", "0"):
-        return False
-    raise ModelError(f"expected true or false, got '{value}'", file=path, line=el.sourceline, element=local_name(el))
-
-
-class _FlatReader:
-    """Reads one flat module; every error names file, line, element and component."""
-
-    def __init__(self, path: str):
-        self.path = path
-        self.events: dict[str, Event] = {}
-        self.lines: dict[str, int] = {}
-
-    def err(self, reason, el=None, automaton=None, cls=ModelError):
-        return cls(
-            reason,
-            file=self.path,
-            line=None if el is None else el.sourceline,
-            element=None if el is None else local_name(el),
-            automaton=automaton,
-        )
-
-    def unsupported(self, el, automaton=None):
-        name = local_name(el)
-        what = "extended finite automata" if name in ("VariableComponent", "GuardActionBlock") else "parameterised"
-        return self.err(f"{what} construct <{name}> is not supported by this reader", el, automaton, UnsupportedError)
-
-    def children(self, el, automaton=None):
-        """Element children, geometry and comments skipped, parameterised constructs refused."""
-        for ch in el:
-            if not isinstance(ch.tag, str):
-                continue
-            name = local_name(ch)
-            if name in _GEOMETRY:
-                continue
-            if name in _PARAMETERISED:
-                raise self.unsupported(ch, automaton)
-            yield name, ch
-
-    def read(self, tree) -> Model:
-        root = tree.getroot()
-        if local_name(root) != "Module":
-            raise self.err(f"root element is <{local_name(root)}>, expected <Module>", root)
-        ns = root.tag[1:].split("}")[0] if root.tag.startswith("{") else ""
-        if ns != NS:
-            raise self.err(f"namespace '{ns}' is not the Waters module namespace {NS}", root)
-        name = root.get("Name") or Path(self.path).stem
-        comment = ""
-        components = []
-        for tag, el in self.children(root):
-            if tag == "Comment":
-                comment = (el.text or "").strip()
-            elif tag == "EventDeclList":
-                self.read_events(el)
-            elif tag == "ComponentList":
-                for ctag, cel in self.children(el):
-                    if ctag != "SimpleComponent":
-                        raise self.err(f"unexpected element <{ctag}> in <ComponentList>", cel)
-                    components.append(self.read_component(cel))
-            else:
-                raise self.err(f"unexpected element <{tag}> in <Module>", el)
-        seen = {}
-        for a in components:
-            if a.name in seen:
-                raise self.err(
-                    f"duplicate component name '{a.name}' (first at line {seen[a.name]})", None, a.name
-                ).located(line=self.lines.get(a.name))
-            seen[a.name] = self.lines.get(a.name)
-        return Model(name, dict(self.events), tuple(components), source=self.path, comment=comment, lines=self.lines)
-
-    def read_events(self, el):
-        for tag, ev in self.children(el):
-            if tag != "EventDecl":
-                raise self.err(f"unexpected element <{tag}> in <EventDeclList>", ev)
-            name = ev.get("Name")
-            if not name:
-                raise self.err("event declaration without a Name", ev)
-            kind_s = ev.get("Kind")
-            if kind_s not in _EVENT_KINDS:
-                raise self.err(f"event '{name}': unknown Kind '{kind_s}'", ev)
-            for sub_tag, sub in self.children(ev):
-                if sub_tag not in ("Comment", "AttributeMap", "ColorGeometry"):
-                    raise self.err(f"unexpected element <{sub_tag}> in event declaration '{name}'", sub)
-            if name in self.events:
-                raise self.err(f"event '{name}' declared twice", ev)
-            self.events[name] = Event(name, _EVENT_KINDS[kind_s], _truth(ev.get("Observable"), True, ev, self.path))
-
-    def identifier(self, el, automaton):
-        tag = local_name(el)
-        if tag in _PARAMETERISED:
-            raise self.unsupported(el, automaton)
-        if tag != "SimpleIdentifier":
-            raise self.err(f"unexpected element <{tag}> in a label", el, automaton)
-        name = el.get("Name")
-        if name is None:
-            raise self.err("identifier without a Name", el, automaton)
-        ev = self.events.get(name)
-        if ev is None:
-            raise self.err(f"event '{name}' is not declared in <EventDeclList>", el, automaton)
-        return ev
-
-    def labels(self, block, automaton):
-        out = []
-        for tag, el in self.children(block, automaton):
-            out.append(self.identifier(el, automaton))
-        return out
-
-    def read_component(self, el) -> Automaton:
-        name = el.get("Name")
-        if not name:
-            raise self.err("component without a Name", el)
-        self.lines[name] = el.sourceline
-        kind_s = el.get("Kind")
-        if kind_s not in _COMPONENT_KINDS:
-            raise self.err(f"unknown component Kind '{kind_s}'", el, name)
-        graph = None
-        for tag, ch in self.children(el, name):
-            if tag == "Graph":
-                if graph is not None:
-                    raise self.err("two <Graph> elements", ch, name)
-                graph = ch
-            elif tag in ("Comment", "AttributeMap"):
-                continue
-            else:
-                raise self.err(f"unexpected element <{tag}> in component", ch, name)
-        if graph is None:
-            raise self.err("component without a <Graph>", el, name)
-        blocked: list[Event] = []
-        nodes: list[tuple[str, bool, list[Event], object]] = []
-        edges: list[tuple[str, str, list[Event], object]] = []
-        for tag, ch in self.children(graph, name):
-            if tag == "LabelBlock":
-                blocked += self.labels(ch, name)
-            elif tag == "NodeList":
-                for ntag, node in self.children(ch, name):
-                    if ntag != "SimpleNode":
-                        raise self.err(f"unexpected element <{ntag}> in <NodeList>", node, name)
-                    nname = node.get("Name")
-                    if nname is None:
-                        raise self.err("node without a Name", node, name)
-                    props = []
-                    for sub_tag, sub in self.children(node, name):
-                        if sub_tag == "EventList":
-                            props += self.labels(sub, name)
-                        elif sub_tag not in ("AttributeMap", "Comment"):
-                            raise self.err(f"unexpected element <{sub_tag}> in node '{nname}'", sub, name)
-                    for p in props:
-                        if not p.is_proposition:
-                            raise self.err(f"node '{nname}' is labelled with event '{p.name}', which is not a proposition", node, name)
-                    nodes.append((nname, _truth(node.get("Initial"), False, node, self.path), props, node))
-            elif tag == "EdgeList":
-                for etag, edge in self.children(ch, name):
-                    if etag != "Edge":
-                        raise self.err(f"unexpected element <{etag}> in <EdgeList>", edge, name)
-                    src, dst = edge.get("Source"), edge.get("Target")
-                    if src is None or dst is None:
-                        raise self.err("edge without Source or Target", edge, name)
-                    evs = []
-                    for sub_tag, sub in self.children(edge, name):
-                        if sub_tag == "LabelBlock":
-                            evs += self.labels(sub, name)
-                        else:
-                            raise self.err(f"unexpected element <{sub_tag}> in edge {src} -> {dst}", sub, name)
-                    if not evs:
-                        raise self.err(f"edge {src} -> {dst} has no event", edge, name)
-                    for e in evs:
-                        if e.is_proposition:
-                            raise self.err(f"edge {src} -> {dst} is labelled with proposition '{e.name}'", edge, name)
-                    edges.append((src, dst, evs, edge))
-            else:
-                raise self.err(f"unexpected element <{tag}> in <Graph>", ch, name)
-        return self.build(name, _COMPONENT_KINDS[kind_s], el, blocked, nodes, edges)
-
-    def build(self, name, kind, el, blocked, nodes, edges) -> Automaton:
-        if not nodes:
-            raise self.err("component has no states", el, name)
-        index: dict[str, int] = {}
-        for nname, _, _, node in nodes:
-            if nname in index:
-                raise self.err(f"duplicate state name '{nname}'", node, name)
-            index[nname] = len(index)
-        initials = [n for n in nodes if n[1]]
-        if len(initials) != 1:
-            which = ", ".join(f"'{n[0]}'" for n in initials)
-            reason = "no initial state" if not initials else f"{len(initials)} initial states ({which}); exactly one is required"
-            raise self.err(reason, el, name)
-        alphabet: dict[str, Event] = {}
-        props_in_alphabet: dict[str, Event] = {}
-        for e in blocked:
-            (props_in_alphabet if e.is_proposition else alphabet)[e.name] = e
-        for _, _, evs, _ in edges:
-            for e in evs:
-                alphabet.setdefault(e.name, e)
-        for _, _, props, _ in nodes:
-            for p in props:
-                props_in_alphabet.setdefault(p.name, p)
-        # Alphabet in declaration order: deterministic and matches the file.
-        order = {n: i for i, n in enumerate(self.events)}
-        events = sorted(alphabet.values(), key=lambda e: order[e.name])
-        eidx = {e.name: i for i, e in enumerate(events)}
-        import numpy as np
-
-        delta = np.full((len(nodes), len(events)), -1, dtype=np.int32)
-        for src, dst, evs, edge in edges:
-            for s in (src, dst):
-                if s not in index:
-                    raise self.err(f"edge {src} -> {dst}: unknown state '{s}'", edge, name)
-            si, ti = index[src], index[dst]
-            for e in evs:
-                cur = delta[si, eidx[e.name]]
-                if cur >= 0 and cur != ti:
-                    raise self.err(
-                        f"nondeterministic: state '{src}' has two '{e.name}' transitions "
-                        f"(to '{nodes[cur][0]}' and '{dst}'); nondeterministic automata are not supported",
-                        edge,
-                        name,
-                    )
-                delta[si, eidx[e.name]] = ti
-        props: dict[str, np.ndarray] = {}
-        for p in props_in_alphabet:
-            props[p] = np.array([any(q.name == p for q in n[2]) for n in nodes], dtype=bool)
-        marked = props.pop(MARKING, np.ones(len(nodes), dtype=bool))
-        return Automaton(
-            name, kind, tuple(events), tuple(n[0] for n in nodes), index[initials[0][0]], delta, marked, props
-        )
 
 
 def read_wmod(path: str | Path, data: bytes | None = None) -> Model:
-    """Read a Waters module file.
+    """Read a Waters module file, compiling parameterised constructs and EFA.
 
     Parameters
     ----------
     path : str or Path
-        The file (or, with ``data``, the name used in messages).
+        The file (or, with ``data``, the name used in messages; instantiated
+        modules are looked up in its folder).
     data : bytes, optional
         The file's content, if already in memory.
 
@@ -351,15 +70,22 @@ def read_wmod(path: str | Path, data: bytes | None = None) -> Model:
     Raises
     ------
     ModelError
-        Malformed XML, a DTD, an unknown state or event, duplicate names, zero
-        or several initial states, nondeterminism, ...  The message names the
+        Malformed XML, a DTD, an unknown state, event or identifier, a bad
+        range, duplicate names, no initial state, ...  The message names the
         file, the line, the element and the component.
     UnsupportedError
-        A construct this reader does not compile (parameterised modules, EFA).
+        Nondeterministic automata and the constructs listed in
+        :mod:`verifier.wmod_compile`.
+
+    Examples
+    --------
+    >>> m = read_wmod("benchmarks/waters/transfer_line/tline_1.wmod")  # doctest: +SKIP
+    >>> m.component_names()[:3]  # doctest: +SKIP
+    ['init', 'machine[1]', 'testunit[1]']
     """
     path = str(path)
     tree = parse_xml(path, data)
-    return _FlatReader(path).read(tree)
+    return compile_module(path, tree)
 
 
 # -- writer ------------------------------------------------------------------------

@@ -1,0 +1,1218 @@
+"""Compiler from Waters modules to plain automata (the reader behind :func:`~verifier.wmod.read_wmod`).
+
+Design
+------
+A Waters module (schema ``waters-module.xsd``) may be *parameterised*: event
+arrays, foreach loops, constants, aliases, instances of other modules, group
+nodes, and variables with guards and actions (extended finite automata).  The
+Waters ``ModuleCompiler`` turns such a module into a product DES of plain
+automata; this module does the same, in one pass over the XML tree, and
+returns a :class:`~verifier.model.Model`.
+
+Passes (each a method of :class:`_ModuleCompiler`)
+    1. *Atoms*: every identifier listed in an ``EnumSetExpression`` anywhere
+       in the module becomes an enumeration atom (so ``TUER`` in
+       ``soft_SER[TUER]`` needs no declaration).
+    2. ``ConstantAliasList``: named constants (ints, ranges, enumerated sets);
+       parameters (``Scope`` OPTIONAL / REQUIRED) take the value an
+       ``Instance`` binds, else their default.
+    3. ``EventDeclList``: an event with a ``RangeList`` is an array; it
+       compiles to one event per index tuple, named ``name[i][j]``.
+    4. ``EventAliasList``: ``EventAlias`` / ``ForeachEventAlias`` name event
+       lists (``rcv_ok``, ``rcv_seq_ok[3]``).
+    5. ``ComponentList``: ``SimpleComponent``, ``ForeachComponent`` (nested,
+       with an optional guard), ``Instance`` (another module of the same
+       folder, its components and local events prefixed ``inst.``),
+       ``VariableComponent``.
+    6. EFA: if the module has variables, :class:`_EFACompiler` compiles them
+       away (below).
+
+Names (required: property files name compiled events and components)
+    As Waters prints them: ``machine[1]``, ``take[0][U]``, ``inst.start``.
+    An identifier naming an event array without (all) its indexes stands for
+    every element of the (sub)array, as in Waters' event lists.
+
+Graphs
+    The alphabet of a component is the events on its edges plus its graph
+    ``LabelBlock`` (blocked events); propositions are in the alphabet when a
+    node or the ``LabelBlock`` names them; a component whose alphabet lacks
+    ``:accepting`` has every state marked.  A node may carry several
+    propositions (``:accepting``, ``:forbidden``, ...); those other than the
+    marking are kept in :attr:`Automaton.propositions`.
+
+Group nodes (Waters ``GroupNodeCompiler`` semantics, checked with Waters 2019)
+    A ``GroupNode`` contains the nodes its ``NodeRef`` children name (simple
+    nodes or other group nodes, transitively).  An edge leaving a group node
+    is a transition from every simple node it contains, *unless* that node,
+    or a group node nested inside the group (by ``NodeRef``, not by
+    geometry) that contains it, has its own edge with the same event: the
+    innermost source wins.  Two groups that overlap without nesting both
+    apply (which is nondeterministic if their targets differ).  An edge
+    entering a group node enters each node it contains (nondeterministic
+    unless it contains one simple node).  Propositions on a group node are
+    ignored, as Waters does.
+
+Extended finite automata (compiled, not refused)
+    A ``VariableComponent`` with a finite range becomes a PLANT automaton
+    (Waters' choice) whose states are the values of the range; its initial
+    state satisfies ``VariableInitial`` (exactly one value must); its
+    ``VariableMarking`` predicates give its propositions (no
+    ``:accepting`` marking: every value marked).  An event ``e`` labelling
+    an edge with a ``GuardActionBlock`` is *split*: one copy per choice of
+    guarded edge in each component that has such edges for ``e`` and per
+    valuation of the variables that the choice reads (guards and right-hand
+    sides) satisfying all the guards.  The copy of ``e`` is in the alphabet of
+    the location automata that have ``e`` (each guarded component moves
+    along the edges of its choice; the others along all their ``e`` edges)
+    and of every variable read or written; a variable automaton moves from
+    the value read to the value assigned (a variable not assigned keeps its
+    value).  An assignment out of the variable's range, or two components
+    assigning different values, disables the copy.  The synchronous product
+    of the compiled automata is the EFA's state space (locations times
+    values), which is what the Waters compiler produces too.  Copy names:
+    ``e{x=1,y'=0}`` (values read, then values written, primed), with
+    ``#2``, ``#3`` ... appended when two choices read and write the same; an
+    event with a single copy keeps its name, as in Waters.  Waters' own copy
+    names (``e.{x==1}``) come from its constraint propagator and are not
+    reproduced.  Primed variables in guards, nondeterministic initial
+    values and unbounded ranges are refused (:class:`UnsupportedError`).
+
+Restrictions (:class:`~verifier.errors.UnsupportedError`, naming the line)
+    Nondeterministic automata (two targets for one state and event, several
+    initial states, an edge into a group node of several nodes): the
+    automata of this toolkit are deterministic.  ``ModuleSequence`` files.
+
+Every error is a :class:`~verifier.errors.ModelError` naming the file, the
+line, the element and the component.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .automaton import MARKING, Automaton, ComponentKind, Event, EventKind
+from .errors import ModelError, UnsupportedError
+from .model import Model
+from .wmod_expr import (
+    ASSIGNMENTS,
+    Atom,
+    Binary,
+    Const,
+    EnumRange,
+    Expr,
+    Ident,
+    Indexed,
+    IntRange,
+    Qualified,
+    Scope,
+    Unary,
+    closure,
+    evaluate,
+    evaluate_range,
+    identifiers,
+    index_name,
+    parse_expr,
+    substitute,
+    truth,
+)
+from .xmlsafe import local_name, parse_xml
+
+__all__ = ["compile_module", "NS", "NS_BASE", "EVENT_KINDS", "COMPONENT_KINDS"]
+
+NS = "http://waters.sourceforge.net/xsd/module"
+NS_BASE = "http://waters.sourceforge.net/xsd/base"
+
+EVENT_KINDS = {
+    "CONTROLLABLE": EventKind.CONTROLLABLE,
+    "UNCONTROLLABLE": EventKind.UNCONTROLLABLE,
+    "PROPOSITION": EventKind.PROPOSITION,
+}
+COMPONENT_KINDS = {
+    "PLANT": ComponentKind.PLANT,
+    "SPEC": ComponentKind.SPEC,
+    "SUPERVISOR": ComponentKind.SUPERVISOR,
+    "PROPERTY": ComponentKind.PROPERTY,
+}
+
+_GEOMETRY = frozenset(
+    {
+        "PointGeometry",
+        "LabelGeometry",
+        "SplineGeometry",
+        "StartPointGeometry",
+        "EndPointGeometry",
+        "InitialArrowGeometry",
+        "BoxGeometry",
+        "ColorGeometry",
+        "Point",
+        "Box",
+        "Color",
+    }
+)
+_IDENTIFIERS = frozenset({"SimpleIdentifier", "IndexedIdentifier", "QualifiedIdentifier"})
+_PARAMETER_SCOPES = frozenset({"OPTIONAL_PARAMETER", "REQUIRED_PARAMETER"})
+
+
+def _truth_attr(value, default, err, el):
+    if value is None:
+        return default
+    v = value.strip().lower()
+    if v in ("true", "1"):
+        return True
+    if v in ("false", "0"):
+        return False
+    raise err(f"expected true or false, got '{value}'", el)
+
+
+def _elements(el):
+    """Element children of ``el`` without comments and geometry."""
+    for ch in el:
+        if isinstance(ch.tag, str) and local_name(ch) not in _GEOMETRY:
+            yield local_name(ch), ch
+
+
+# -- symbol table of events -------------------------------------------------------------
+
+
+class _Symbols:
+    """Event names visible in a module: declared events, arrays, aliases, parameters.
+
+    ``table[base][index tuple]`` is a list of compiled events; a scalar event
+    has the empty index tuple.  An identifier with ``k`` indexes selects every
+    entry whose index tuple starts with them (all of an array when ``k = 0``).
+    """
+
+    def __init__(self):
+        self.table: dict[str, dict[tuple, list[Event]]] = {}
+        self.lines: dict[str, int | None] = {}
+        self.what: dict[str, str] = {}
+
+    def define(self, base: str, what: str, line) -> dict:
+        if base in self.table:
+            first = self.lines.get(base)
+            raise ModelError(f"{what} '{base}' is already defined as {self.what[base]}" + (f" at line {first}" if first else ""))
+        self.lines[base] = line
+        self.what[base] = what
+        d = self.table[base] = {}
+        return d
+
+    def lookup(self, base: str, indexes: tuple):
+        entries = self.table.get(base)
+        if entries is None:
+            return None
+        k = len(indexes)
+        out: list[Event] = []
+        for key, evs in entries.items():
+            if key[:k] == indexes and len(key) >= k:
+                out.extend(evs)
+        return out
+
+
+# -- parsed graph pieces ----------------------------------------------------------------
+
+
+@dataclass
+class _Edge:
+    src: str
+    dst: str
+    events: list[Event]
+    guards: tuple[Expr, ...]
+    actions: tuple[Expr, ...]
+    line: int | None
+
+    @property
+    def efa(self) -> bool:
+        return bool(self.guards or self.actions)
+
+
+@dataclass
+class _Graph:
+    """A component's graph after name resolution, before automaton construction."""
+
+    name: str
+    kind: ComponentKind
+    line: int | None
+    alphabet: dict[str, Event]
+    props: dict[str, Event]
+    nodes: list[tuple[str, bool, list[Event], int | None]]
+    # (source simple node, event, target simple node, guards, actions, line)
+    transitions: list[tuple[str, str, str, tuple, tuple, int | None]] = field(default_factory=list)
+
+    @property
+    def efa(self) -> bool:
+        return any(t[3] or t[4] for t in self.transitions)
+
+
+@dataclass
+class _Variable:
+    name: str
+    values: tuple
+    initial: int
+    markings: dict[str, np.ndarray]
+    line: int | None
+
+
+# -- the compiler -----------------------------------------------------------------------
+
+
+class _ModuleCompiler:
+    """Compiles one module (and, recursively, the modules it instantiates)."""
+
+    def __init__(self, path: str, root, *, parent: "_ModuleCompiler | None" = None, prefix: str = "", bindings=None):
+        self.path = path
+        self.root = root
+        self.parent = parent
+        self.prefix = prefix
+        self.bindings: dict[str, tuple] = dict(bindings or {})
+        self.used_bindings: set[str] = set()
+        self.scope = Scope(file=path)
+        self.symbols = _Symbols()
+        if parent is None:
+            self.events: dict[str, Event] = {}
+            self.graphs: list[_Graph] = []
+            self.variables: list[_Variable] = []
+            self.lines: dict[str, int] = {}
+            self.stack: list[str] = [str(Path(path).resolve())]
+        else:
+            self.events = parent.events
+            self.graphs = parent.graphs
+            self.variables = parent.variables
+            self.lines = parent.lines
+            self.stack = parent.stack
+
+    # -- errors -------------------------------------------------------------------------
+
+    def err(self, reason, el=None, automaton=None, cls=ModelError, line=None):
+        return cls(
+            reason,
+            file=self.path,
+            line=line if line is not None else (None if el is None else el.sourceline),
+            element=None if el is None else local_name(el),
+            automaton=automaton,
+        )
+
+    def relocate(self, exc: ModelError, el, automaton=None) -> ModelError:
+        """Fill the missing location fields of ``exc`` (keeping its class)."""
+        return exc.located(file=self.path, line=None if el is None else el.sourceline, element=None if el is None else local_name(el), automaton=automaton)
+
+    # -- driver -------------------------------------------------------------------------
+
+    def compile(self):
+        root = self.root
+        if local_name(root) == "ModuleSequence":
+            raise self.err("a <ModuleSequence> file holds several modules; open one module (.wmod) instead", root, cls=UnsupportedError)
+        if local_name(root) != "Module":
+            raise self.err(f"root element is <{local_name(root)}>, expected <Module>", root)
+        ns = root.tag[1:].split("}")[0] if root.tag.startswith("{") else ""
+        if ns != NS:
+            raise self.err(f"namespace '{ns}' is not the Waters module namespace {NS}", root)
+        for el in root.iter():
+            if isinstance(el.tag, str) and local_name(el) == "EnumSetExpression":
+                for ch in el:
+                    if isinstance(ch.tag, str) and local_name(ch) == "SimpleIdentifier" and ch.get("Name"):
+                        self.scope.add_atom(ch.get("Name"))
+        comment = ""
+        order = ["ConstantAliasList", "EventDeclList", "EventAliasList", "ComponentList"]
+        last = -1
+        for tag, el in _elements(root):
+            if tag == "Comment":
+                comment = (el.text or "").strip()
+                continue
+            if tag not in order:
+                raise self.err(f"unexpected element <{tag}> in <Module>", el)
+            pos = order.index(tag)
+            if pos <= last:
+                raise self.err(f"<{tag}> out of order in <Module> (expected {', '.join(order)})", el)
+            last = pos
+            if tag == "ConstantAliasList":
+                self.constants(el)
+            elif tag == "EventDeclList":
+                self.event_decls(el)
+            elif tag == "EventAliasList":
+                self.event_aliases(el, self.scope)
+            else:
+                self.component_list(el, self.scope)
+        unused = set(self.bindings) - self.used_bindings
+        if unused:
+            _, pel = self.bindings[sorted(unused)[0]][:2]
+            raise self.err(f"instance binds '{sorted(unused)[0]}', which is not a parameter of module '{root.get('Name')}'", pel)
+        return root.get("Name") or Path(self.path).stem, comment
+
+    # -- names --------------------------------------------------------------------------
+
+    def identified_name(self, el, scope: Scope, what: str, automaton=None) -> tuple[str, Expr | None]:
+        """Name of an IdentifiedType element: its ``Name`` attribute or identifier child."""
+        name = el.get("Name")
+        ident = None
+        for tag, ch in _elements(el):
+            if tag in _IDENTIFIERS:
+                ident = parse_expr(ch, self.path)
+                break
+        if ident is not None:
+            return self.name_of(ident, scope), ident
+        if not name:
+            raise self.err(f"{what} without a name", el, automaton)
+        return name, None
+
+    def name_of(self, e: Expr, scope: Scope) -> str:
+        """The compiled string of an identifier (``m[2][3]``, ``a.b``)."""
+        if isinstance(e, Ident):
+            return e.name
+        if isinstance(e, Indexed):
+            return index_name(e.name, [self.index_value(i, scope) for i in e.indexes])
+        if isinstance(e, Qualified):
+            return f"{self.name_of(e.base, scope)}.{self.name_of(e.member, scope)}"
+        raise ModelError(f"expected an identifier, got {type(e).__name__}", file=self.path, line=e.line, element=e.tag)
+
+    def index_value(self, e: Expr, scope: Scope):
+        v = evaluate(e, scope)
+        if isinstance(v, bool):
+            v = int(v)
+        if not isinstance(v, (int, Atom)):
+            raise ModelError(f"an array index must be an integer or an enumeration atom, got range {v}", file=self.path, line=e.line, element=e.tag)
+        return v
+
+    # -- constants ----------------------------------------------------------------------
+
+    def constants(self, el):
+        for tag, ca in _elements(el):
+            if tag != "ConstantAlias":
+                raise self.err(f"unexpected element <{tag}> in <ConstantAliasList>", ca)
+            try:
+                name, ident = self.identified_name(ca, self.scope, "constant")
+                if ident is not None and not isinstance(ident, Ident):
+                    raise self.err(f"a constant is named by a simple identifier, not '{name}'", ca)
+                expr_el = None
+                for t, ch in _elements(ca):
+                    if t == "ConstantAliasExpression":
+                        expr_el = ch
+                exprs = [ch for t, ch in _elements(expr_el)] if expr_el is not None else []
+                if len(exprs) != 1:
+                    raise self.err(f"constant '{name}' needs exactly one expression in <ConstantAliasExpression>", ca)
+                if self.scope.bound_here(name):
+                    raise self.err(f"constant '{name}' is defined twice", ca)
+                scope_kind = ca.get("Scope", "LOCAL")
+                if scope_kind in _PARAMETER_SCOPES and name in self.bindings:
+                    value = self.bound_constant(name)
+                else:
+                    if scope_kind == "REQUIRED_PARAMETER" and self.parent is not None:
+                        raise self.err(f"required parameter '{name}' is not bound by the instance", ca)
+                    if name in self.bindings:
+                        raise self.err(f"instance binds '{name}', which is a local constant, not a parameter", ca)
+                    value = evaluate(parse_expr(exprs[0], self.path), self.scope)
+                self.scope.bind(name, value)
+            except ModelError as exc:
+                raise self.relocate(exc, ca) from None
+
+    def bound_constant(self, name: str):
+        parent, pel, pscope = self.bindings[name]
+        self.used_bindings.add(name)
+        exprs = [ch for t, ch in _elements(pel)]
+        if len(exprs) != 1 or local_name(exprs[0]) == "EventListExpression":
+            raise parent.err(f"parameter '{name}' is a constant; bind it to one expression", pel)
+        return evaluate(parse_expr(exprs[0], parent.path), pscope)
+
+    # -- events -------------------------------------------------------------------------
+
+    def event_decls(self, el):
+        for tag, ed in _elements(el):
+            if tag != "EventDecl":
+                raise self.err(f"unexpected element <{tag}> in <EventDeclList>", ed)
+            try:
+                self.event_decl(ed)
+            except ModelError as exc:
+                raise self.relocate(exc, ed) from None
+
+    def event_decl(self, ed):
+        name, _ = self.identified_name(ed, self.scope, "event declaration")
+        kind_s = ed.get("Kind")
+        if kind_s not in EVENT_KINDS:
+            raise self.err(f"event '{name}': unknown Kind '{kind_s}'", ed)
+        kind = EVENT_KINDS[kind_s]
+        observable = _truth_attr(ed.get("Observable"), True, self.err, ed)
+        ranges = []
+        for t, ch in _elements(ed):
+            if t == "RangeList":
+                for _, r in _elements(ch):
+                    ranges.append(evaluate_range(parse_expr(r, self.path), self.scope))
+            elif t not in ("Comment", "AttributeMap"):
+                raise self.err(f"unexpected element <{t}> in event declaration '{name}'", ch)
+        scope_kind = ed.get("Scope", "LOCAL")
+        try:
+            entries = self.symbols.define(name, "event", ed.sourceline)
+        except ModelError as exc:
+            raise self.relocate(exc, ed) from None
+        if scope_kind in _PARAMETER_SCOPES and name in self.bindings:
+            self.bind_event_parameter(name, kind, ranges, entries, ed)
+            return
+        if scope_kind == "REQUIRED_PARAMETER" and self.parent is not None:
+            raise self.err(f"required event parameter '{name}' is not bound by the instance", ed)
+        if name in self.bindings:
+            raise self.err(f"instance binds '{name}', which is a local event, not a parameter", ed)
+        # Local events of an instance are qualified by the instance name; the
+        # propositions (':accepting', ...) are shared by all modules.
+        full = name if (not self.prefix or name.startswith(":")) else self.prefix + name
+        for idx in itertools.product(*[r.values() for r in ranges]):
+            ev_name = index_name(full, idx)
+            ev = Event(ev_name, kind, observable)
+            old = self.events.get(ev_name)
+            if old is not None and old != ev:
+                raise self.err(f"event '{ev_name}' is declared twice with different kinds", ed)
+            self.events[ev_name] = ev
+            entries[tuple(idx)] = [ev]
+        if self.parent is not None and self.prefix and not name.startswith(":"):
+            # the parent may name this instance's local events as inst.name
+            qual = self.prefix + name
+            if qual not in self.parent.symbols.table:
+                self.parent.symbols.table[qual] = entries
+                self.parent.symbols.what[qual] = "event"
+
+    def bind_event_parameter(self, name, kind, ranges, entries, ed):
+        parent, pel, pscope = self.bindings[name]
+        self.used_bindings.add(name)
+        evs = []
+        for t, ch in _elements(pel):
+            if t == "EventListExpression":
+                for t2, lst in _elements(ch):
+                    if t2 == "EventList":
+                        evs += parent.event_list(lst, pscope)
+            elif t in _IDENTIFIERS:
+                evs += parent.resolve(parse_expr(ch, parent.path), pscope)
+            else:
+                raise parent.err(f"event parameter '{name}' must be bound to events, not <{t}>", ch)
+        for e in evs:
+            if e.kind is not kind:
+                raise parent.err(
+                    f"parameter '{name}' is {kind.value}, but is bound to {e.kind.value} event '{e.name}'", pel
+                )
+        if ranges:
+            raise self.err(f"event array parameter '{name}' is not supported; bind scalar event parameters", ed, cls=UnsupportedError)
+        entries[()] = evs
+
+    def event_aliases(self, el, scope: Scope):
+        for tag, al in _elements(el):
+            try:
+                if tag == "EventAlias":
+                    name, ident = self.identified_name(al, scope, "event alias")
+                    base, idx = name, ()
+                    if isinstance(ident, Indexed):
+                        base = ident.name
+                        idx = tuple(self.index_value(i, scope) for i in ident.indexes)
+                    elif ident is not None and not isinstance(ident, Ident):
+                        raise self.err("an event alias is named by a simple or indexed identifier", al)
+                    evs = []
+                    for t, ch in _elements(al):
+                        if t == "EventListExpression":
+                            for t2, lst in _elements(ch):
+                                if t2 == "EventList":
+                                    evs += self.event_list(lst, scope)
+                    table = self.symbols.table.get(base)
+                    if table is None or self.symbols.what.get(base) != "event alias":
+                        table = self.symbols.define(base, "event alias", al.sourceline)
+                    if idx in table:
+                        raise self.err(f"event alias '{name}' is defined twice", al)
+                    table[idx] = evs
+                elif tag == "ForeachEventAlias":
+                    for s in self.foreach(al, scope):
+                        for t, ch in _elements(al):
+                            if t == "EventAliasList":
+                                self.event_aliases(ch, s)
+                else:
+                    raise self.err(f"unexpected element <{tag}> in <EventAliasList>", al)
+            except ModelError as exc:
+                raise self.relocate(exc, al) from None
+
+    def resolve(self, e: Expr, scope: Scope, automaton=None) -> list[Event]:
+        """The events an identifier in an event list stands for."""
+        if isinstance(e, Ident):
+            base, idx = e.name, ()
+        elif isinstance(e, Indexed):
+            base, idx = e.name, tuple(self.index_value(i, scope) for i in e.indexes)
+        elif isinstance(e, Qualified):
+            left = self.name_of(e.base, scope)
+            m = e.member
+            if isinstance(m, Indexed):
+                base, idx = f"{left}.{m.name}", tuple(self.index_value(i, scope) for i in m.indexes)
+            else:
+                base, idx = f"{left}.{self.name_of(m, scope)}", ()
+        else:
+            raise ModelError("expected an event identifier", file=self.path, line=e.line, element=e.tag, automaton=automaton)
+        evs = self.symbols.lookup(base, idx)
+        where = dict(file=self.path, line=e.line, element=e.tag, automaton=automaton)
+        if evs is None:
+            raise ModelError(f"event '{base}' is not declared in <EventDeclList> (nor an event alias)", **where)
+        if not evs and idx:
+            keys = list(self.symbols.table[base])
+            if keys == [()]:
+                raise ModelError(f"event '{base}' is not an array, so {index_name(base, idx)} has too many indexes", **where)
+            raise ModelError(
+                f"{index_name(base, idx)}: index out of the range declared for event array '{base}' "
+                f"(e.g. {index_name(base, keys[0])})" if keys else f"event array '{base}' is empty", **where
+            )
+        return evs
+
+    def event_list(self, el, scope: Scope, automaton=None) -> list[Event]:
+        """Events of an ``EventList`` / ``LabelBlock`` (identifiers and ``ForeachEvent``), in order, once each."""
+        out: dict[str, Event] = {}
+        for tag, ch in _elements(el):
+            if tag in _IDENTIFIERS:
+                try:
+                    evs = self.resolve(parse_expr(ch, self.path), scope, automaton)
+                except ModelError as exc:
+                    raise self.relocate(exc, ch, automaton) from None
+            elif tag == "ForeachEvent":
+                evs = []
+                for s in self.foreach(ch, scope, automaton):
+                    for t2, lst in _elements(ch):
+                        if t2 == "EventList":
+                            evs += self.event_list(lst, s, automaton)
+            else:
+                raise self.err(f"unexpected element <{tag}> in an event list", ch, automaton)
+            for e in evs:
+                out.setdefault(e.name, e)
+        return list(out.values())
+
+    # -- foreach ------------------------------------------------------------------------
+
+    def foreach(self, el, scope: Scope, automaton=None):
+        """Yield one child scope per value of a foreach construct's range that passes its guard."""
+        var = el.get("Name")
+        if not var:
+            raise self.err("foreach without a Name (its loop variable)", el, automaton)
+        exprs = [ch for t, ch in _elements(el) if t not in ("ComponentList", "EventList", "EventAliasList")]
+        if not 1 <= len(exprs) <= 2:
+            raise self.err(f"foreach '{var}' needs a range and at most one guard, has {len(exprs)} expressions", el, automaton)
+        try:
+            rng = evaluate_range(parse_expr(exprs[0], self.path), scope)
+            guard = parse_expr(exprs[1], self.path) if len(exprs) == 2 else None
+            for v in rng:
+                s = scope.child({var: v})
+                if guard is not None and not truth(evaluate(guard, s)):
+                    continue
+                yield s
+        except ModelError as exc:
+            raise self.relocate(exc, el, automaton) from None
+
+    # -- components ---------------------------------------------------------------------
+
+    def component_list(self, el, scope: Scope):
+        for tag, ch in _elements(el):
+            if tag == "SimpleComponent":
+                self.simple_component(ch, scope)
+            elif tag == "ForeachComponent":
+                for s in self.foreach(ch, scope):
+                    for t, body in _elements(ch):
+                        if t == "ComponentList":
+                            self.component_list(body, s)
+            elif tag == "VariableComponent":
+                self.variable_component(ch, scope)
+            elif tag == "Instance":
+                self.instance(ch, scope)
+            else:
+                raise self.err(f"unexpected element <{tag}> in <ComponentList>", ch)
+
+    def register_component(self, name: str, el):
+        if name in self.lines:
+            raise self.err(f"duplicate component name '{name}' (first at line {self.lines[name]})", el, name)
+        self.lines[name] = el.sourceline
+
+    def simple_component(self, el, scope: Scope):
+        try:
+            name, _ = self.identified_name(el, scope, "component")
+        except ModelError as exc:
+            raise self.relocate(exc, el) from None
+        name = self.prefix + name
+        kind_s = el.get("Kind")
+        if kind_s not in COMPONENT_KINDS:
+            raise self.err(f"unknown component Kind '{kind_s}'", el, name)
+        self.register_component(name, el)
+        graph = None
+        for tag, ch in _elements(el):
+            if tag == "Graph":
+                if graph is not None:
+                    raise self.err("two <Graph> elements", ch, name)
+                graph = ch
+            elif tag in _IDENTIFIERS or tag in ("Comment", "AttributeMap"):
+                continue
+            else:
+                raise self.err(f"unexpected element <{tag}> in component", ch, name)
+        if graph is None:
+            raise self.err("component without a <Graph>", el, name)
+        self.graphs.append(self.read_graph(graph, name, COMPONENT_KINDS[kind_s], el, scope))
+
+    def read_graph(self, graph, name, kind, comp_el, scope: Scope) -> _Graph:
+        alphabet: dict[str, Event] = {}
+        props: dict[str, Event] = {}
+        nodes: list[tuple[str, bool, list[Event], int | None]] = []
+        groups: dict[str, tuple[list[str], object]] = {}
+        edges: list[_Edge] = []
+        names: dict[str, int | None] = {}
+        for tag, ch in _elements(graph):
+            if tag == "LabelBlock":
+                for e in self.event_list(ch, scope, name):
+                    (props if e.is_proposition else alphabet).setdefault(e.name, e)
+            elif tag == "NodeList":
+                for ntag, node in _elements(ch):
+                    nname = node.get("Name")
+                    if nname is None:
+                        raise self.err("node without a Name", node, name)
+                    if nname in names:
+                        raise self.err(f"duplicate state name '{nname}'", node, name)
+                    names[nname] = node.sourceline
+                    nprops: list[Event] = []
+                    refs: list[str] = []
+                    for sub_tag, sub in _elements(node):
+                        if sub_tag == "EventList":
+                            nprops += self.event_list(sub, scope, name)
+                        elif sub_tag == "NodeRef" and ntag == "GroupNode":
+                            if not sub.get("Name"):
+                                raise self.err("<NodeRef> without a Name", sub, name)
+                            refs.append(sub.get("Name"))
+                        elif sub_tag not in ("AttributeMap", "Comment"):
+                            raise self.err(f"unexpected element <{sub_tag}> in node '{nname}'", sub, name)
+                    for p in nprops:
+                        if not p.is_proposition:
+                            raise self.err(f"node '{nname}' is labelled with event '{p.name}', which is not a proposition", node, name)
+                    if ntag == "SimpleNode":
+                        init = _truth_attr(node.get("Initial"), False, self.err, node)
+                        nodes.append((nname, init, nprops, node.sourceline))
+                        for p in nprops:
+                            props.setdefault(p.name, p)
+                    elif ntag == "GroupNode":
+                        groups[nname] = (refs, node)  # group propositions are ignored (Waters)
+                    else:
+                        raise self.err(f"unexpected element <{ntag}> in <NodeList>", node, name)
+            elif tag == "EdgeList":
+                for etag, edge in _elements(ch):
+                    if etag != "Edge":
+                        raise self.err(f"unexpected element <{etag}> in <EdgeList>", edge, name)
+                    edges.append(self.read_edge(edge, name, scope))
+            else:
+                raise self.err(f"unexpected element <{tag}> in <Graph>", ch, name)
+        for ed in edges:
+            for e in ed.events:
+                alphabet.setdefault(e.name, e)
+        g = _Graph(name, kind, comp_el.sourceline, alphabet, props, nodes)
+        g.transitions = self.expand_groups(name, nodes, groups, edges)
+        return g
+
+    def read_edge(self, edge, name, scope: Scope) -> _Edge:
+        src, dst = edge.get("Source"), edge.get("Target")
+        if src is None or dst is None:
+            raise self.err("edge without Source or Target", edge, name)
+        evs: list[Event] = []
+        guards: list[Expr] = []
+        actions: list[Expr] = []
+        for sub_tag, sub in _elements(edge):
+            if sub_tag == "LabelBlock":
+                evs += self.event_list(sub, scope, name)
+            elif sub_tag == "GuardActionBlock":
+                for t, blk in _elements(sub):
+                    if t == "Guards":
+                        guards += [self.efa_expr(x, scope, name) for _, x in _elements(blk)]
+                    elif t == "Actions":
+                        actions += [self.efa_expr(x, scope, name) for _, x in _elements(blk)]
+                    else:
+                        raise self.err(f"unexpected element <{t}> in <GuardActionBlock>", blk, name)
+            else:
+                raise self.err(f"unexpected element <{sub_tag}> in edge {src} -> {dst}", sub, name)
+        if not evs:
+            raise self.err(f"edge {src} -> {dst} has no event", edge, name)
+        for e in evs:
+            if e.is_proposition:
+                raise self.err(f"edge {src} -> {dst} is labelled with proposition '{e.name}'", edge, name)
+        for a in actions:
+            if not (isinstance(a, Binary) and a.op in ASSIGNMENTS and isinstance(a.left, Ident)):
+                raise ModelError("an action must assign a variable (x = e, x += e, ...)", file=self.path, line=a.line, element=a.tag, automaton=name)
+        return _Edge(src, dst, evs, tuple(guards), tuple(actions), edge.sourceline)
+
+    def efa_expr(self, el, scope: Scope, automaton) -> Expr:
+        """A guard or action with constants and foreach variables substituted; variables stay symbolic."""
+        try:
+            e = parse_expr(el, self.path)
+            return substitute(e, scope, self.variable_names(el))
+        except ModelError as exc:
+            raise self.relocate(exc, el, automaton) from None
+
+    def variable_names(self, el=None) -> frozenset[str]:
+        """Names of the module's variables (declared anywhere in the component list)."""
+        top = self
+        while top.parent is not None:
+            top = top.parent
+        cached = getattr(top, "_varnames", None)
+        if cached is None:
+            names = set()
+            for v in top.root.iter():
+                if isinstance(v.tag, str) and local_name(v) == "VariableComponent":
+                    if v.get("Name"):
+                        names.add(v.get("Name"))
+                    for t, ch in _elements(v):
+                        if t in _IDENTIFIERS:
+                            names.add(local_name(ch) == "SimpleIdentifier" and ch.get("Name") or "")
+            cached = frozenset(names - {""})
+            top._varnames = cached
+        if self.prefix:
+            return cached | frozenset(self.prefix + n for n in cached)
+        return cached
+
+    def expand_groups(self, name, nodes, groups, edges):
+        """Transitions between simple nodes, group-node edges expanded (innermost source wins)."""
+        simple = {n[0] for n in nodes}
+        members: dict[str, set[str]] = {}  # group -> simple nodes it contains
+        below: dict[str, set[str]] = {}  # group -> groups and simple nodes nested in it
+
+        def walk(g, trail):
+            if g in below:
+                return
+            if g in trail:
+                raise self.err(f"group node '{g}' contains itself", groups[g][1], name)
+            refs, el = groups[g]
+            acc: set[str] = set()
+            for r in refs:
+                if r in simple:
+                    acc.add(r)
+                elif r in groups:
+                    walk(r, trail | {g})
+                    acc.add(r)
+                    acc |= below[r]
+                else:
+                    raise self.err(f"group node '{g}' refers to unknown node '{r}'", el, name)
+            below[g] = acc
+            members[g] = {x for x in acc if x in simple}
+
+        for g in groups:
+            walk(g, frozenset())
+        out = []
+        by_event: dict[str, list[_Edge]] = defaultdict(list)
+        for ed in edges:
+            for s in (ed.src, ed.dst):
+                if s not in simple and s not in groups:
+                    raise ModelError(f"edge {ed.src} -> {ed.dst}: unknown state '{s}'", file=self.path, line=ed.line, element="Edge", automaton=name)
+            for e in ed.events:
+                by_event[e.name].append(ed)
+        if not groups:
+            for ed in edges:
+                for e in ed.events:
+                    out.append((ed.src, e.name, ed.dst, ed.guards, ed.actions, ed.line))
+            return out
+        containing: dict[str, list[str]] = {n: [g for g in groups if n in members[g]] for n in simple}
+        for ev, eds in by_event.items():
+            sources = {ed.src for ed in eds}
+            for n in (x[0] for x in nodes):
+                cands = [c for c in [n] + containing[n] if c in sources]
+                # innermost sources: no other candidate is nested inside them
+                minimal = [c for c in cands if not any(d != c and d in below.get(c, ()) for d in cands)]
+                for ed in eds:
+                    if ed.src not in minimal:
+                        continue
+                    if ed.dst in groups:
+                        targets = sorted(members[ed.dst], key=[x[0] for x in nodes].index)
+                        if len(targets) != 1:
+                            raise UnsupportedError(
+                                f"edge {ed.src} -> {ed.dst} enters group node '{ed.dst}' of {len(targets)} states, "
+                                "which is nondeterministic; nondeterministic automata are not supported",
+                                file=self.path, line=ed.line, element="Edge", automaton=name,
+                            )
+                        dst = targets[0]
+                    else:
+                        dst = ed.dst
+                    out.append((n, ev, dst, ed.guards, ed.actions, ed.line))
+        return out
+
+    # -- variables (EFA) ----------------------------------------------------------------
+
+    def variable_component(self, el, scope: Scope):
+        try:
+            name, _ = self.identified_name(el, scope, "variable")
+        except ModelError as exc:
+            raise self.relocate(exc, el) from None
+        full = self.prefix + name
+        self.register_component(full, el)
+        rng = init = None
+        markings: list[tuple[object, object]] = []
+        for tag, ch in _elements(el):
+            exprs = [x for _, x in _elements(ch)]
+            if tag == "VariableRange":
+                rng = exprs
+            elif tag == "VariableInitial":
+                init = exprs
+            elif tag == "VariableMarking":
+                if len(exprs) != 2:
+                    raise self.err("<VariableMarking> needs a proposition and a predicate", ch, full)
+                markings.append((exprs[0], exprs[1]))
+            elif tag in _IDENTIFIERS or tag in ("Comment", "AttributeMap"):
+                continue
+            else:
+                raise self.err(f"unexpected element <{tag}> in variable", ch, full)
+        if not rng or len(rng) != 1:
+            raise self.err("variable without a <VariableRange>", el, full)
+        if not init or len(init) != 1:
+            raise self.err("variable without a <VariableInitial> predicate", el, full)
+        try:
+            values = evaluate_range(parse_expr(rng[0], self.path), scope)
+        except ModelError as exc:
+            raise self.relocate(exc, rng[0], full) from None
+        values = tuple(values.values())
+        if not values:
+            raise self.err("variable with an empty range", el, full)
+
+        def holds(pred_el) -> np.ndarray:
+            pred = parse_expr(pred_el, self.path)
+            out = np.zeros(len(values), dtype=bool)
+            for i, v in enumerate(values):
+                try:
+                    out[i] = truth(evaluate(pred, scope.child({name: v})))
+                except ModelError as exc:
+                    raise self.relocate(exc, pred_el, full) from None
+            return out
+
+        initial = np.flatnonzero(holds(init[0]))
+        if initial.size != 1:
+            cls = UnsupportedError if initial.size > 1 else ModelError
+            what = "no value" if initial.size == 0 else f"{initial.size} values"
+            raise self.err(f"the initial predicate holds for {what}; exactly one initial value is required", init[0], full, cls=cls)
+        marks: dict[str, np.ndarray] = {}
+        for prop_el, pred_el in markings:
+            try:
+                props = self.event_list_single(prop_el, scope, full)
+            except ModelError as exc:
+                raise self.relocate(exc, prop_el, full) from None
+            h = holds(pred_el)
+            for p in props:
+                if not p.is_proposition:
+                    raise self.err(f"variable marking with '{p.name}', which is not a proposition", prop_el, full)
+                marks[p.name] = marks.get(p.name, np.zeros(len(values), dtype=bool)) | h
+        self.variables.append(_Variable(full, values, int(initial[0]), marks, el.sourceline))
+
+    def event_list_single(self, el, scope, automaton):
+        return self.resolve(parse_expr(el, self.path), scope, automaton)
+
+    # -- instances ----------------------------------------------------------------------
+
+    def instance(self, el, scope: Scope):
+        try:
+            name, _ = self.identified_name(el, scope, "instance")
+        except ModelError as exc:
+            raise self.relocate(exc, el) from None
+        module = el.get("ModuleName")
+        if not module:
+            raise self.err(f"instance '{name}' without a ModuleName", el)
+        target = Path(self.path).parent / (module if module.endswith(".wmod") else module + ".wmod")
+        key = str(target.resolve())
+        if key in self.stack:
+            raise self.err(f"instance '{name}' of module '{module}' instantiates itself (cycle {' -> '.join(Path(s).stem for s in self.stack)})", el)
+        if not target.is_file():
+            raise self.err(f"instance '{name}': module file '{target.name}' not found next to {Path(self.path).name}", el)
+        bindings = {}
+        for tag, ch in _elements(el):
+            if tag == "ParameterBinding":
+                pname = ch.get("Name")
+                if not pname:
+                    raise self.err("<ParameterBinding> without a Name", ch)
+                if pname in bindings:
+                    raise self.err(f"parameter '{pname}' is bound twice", ch)
+                bindings[pname] = (self, ch, scope)
+            elif tag in _IDENTIFIERS or tag in ("Comment", "AttributeMap"):
+                continue
+            else:
+                raise self.err(f"unexpected element <{tag}> in instance '{name}'", ch)
+        tree = parse_xml(target)
+        sub = _ModuleCompiler(str(target), tree.getroot(), parent=self, prefix=self.prefix + name + ".", bindings=bindings)
+        self.stack.append(key)
+        try:
+            sub.compile()
+        finally:
+            self.stack.pop()
+
+
+# -- automata from graphs ------------------------------------------------------------------
+
+
+def _build(c: _ModuleCompiler, g: _Graph, order: dict[str, int], columns=None) -> Automaton:
+    """The automaton of a (non-EFA or already split) graph.
+
+    ``columns`` maps an alphabet event name to a list of ``(Event, predicate
+    on the transition's (guards, actions))`` pairs, for split events.
+    """
+    name = g.name
+    if not g.nodes:
+        raise ModelError("component has no states", file=c.path, line=g.line, element="SimpleComponent", automaton=name)
+    index = {n[0]: i for i, n in enumerate(g.nodes)}
+    initials = [n for n in g.nodes if n[1]]
+    if len(initials) != 1:
+        which = ", ".join(f"'{n[0]}'" for n in initials)
+        if not initials:
+            raise ModelError("no initial state", file=c.path, line=g.line, element="SimpleComponent", automaton=name)
+        raise UnsupportedError(
+            f"{len(initials)} initial states ({which}); exactly one is required (nondeterministic automata are not supported)",
+            file=c.path, line=g.line, element="SimpleComponent", automaton=name,
+        )
+    base = sorted(g.alphabet.values(), key=lambda e: order.get(e.name, len(order)))
+    events: list[Event] = []
+    col_of: dict[str, list[tuple[int, object]]] = {}
+    for e in base:
+        if columns is not None and e.name in columns:
+            col_of[e.name] = []
+            for copy, pred in columns[e.name]:
+                col_of[e.name].append((len(events), pred))
+                events.append(copy)
+        else:
+            col_of[e.name] = [(len(events), None)]
+            events.append(e)
+    delta = np.full((len(g.nodes), len(events)), -1, dtype=np.int32)
+    for src, ev, dst, guards, actions, line in g.transitions:
+        si, ti = index[src], index[dst]
+        for j, pred in col_of[ev]:
+            if pred is not None and not pred(guards, actions):
+                continue
+            cur = delta[si, j]
+            if cur >= 0 and cur != ti:
+                raise UnsupportedError(
+                    f"nondeterministic: state '{src}' has two '{events[j].name}' transitions "
+                    f"(to '{g.nodes[cur][0]}' and '{dst}'); nondeterministic automata are not supported",
+                    file=c.path, line=line, element="Edge", automaton=name,
+                )
+            delta[si, j] = ti
+    props: dict[str, np.ndarray] = {}
+    for p in g.props:
+        props[p] = np.array([any(q.name == p for q in n[2]) for n in g.nodes], dtype=bool)
+    marked = props.pop(MARKING, np.ones(len(g.nodes), dtype=bool))
+    return Automaton(name, g.kind, tuple(events), tuple(n[0] for n in g.nodes), index[initials[0][0]], delta, marked, props)
+
+
+# -- extended finite automata ---------------------------------------------------------------
+
+
+@dataclass
+class _Copy:
+    event: Event
+    choice: tuple  # per guarded component: (guards, actions)
+    reads: dict  # variable -> value read
+    writes: dict  # variable -> value written
+
+
+class _EFACompiler:
+    """Compiles variables and guard/action blocks into plain automata (see the module note)."""
+
+    def __init__(self, c: _ModuleCompiler, order: dict[str, int]):
+        self.c = c
+        self.order = order
+        self.vars = {v.name: v for v in c.variables}
+        self.var_order = {v.name: i for i, v in enumerate(c.variables)}
+
+    def err(self, reason, line, automaton=None, cls=ModelError):
+        return cls(reason, file=self.c.path, line=line, element="Edge", automaton=automaton)
+
+    def compile(self) -> list[Automaton]:
+        graphs = self.c.graphs
+        guarded: dict[str, list[_Graph]] = defaultdict(list)
+        for g in graphs:
+            evs = {t[1] for t in g.transitions if t[3] or t[4]}
+            for e in evs:
+                guarded[e].append(g)
+        copies: dict[str, list[_Copy]] = {}
+        for ev_name, gs in guarded.items():
+            copies[ev_name] = self.split(self.c.events[ev_name], gs)
+        automata = []
+        for g in graphs:
+            columns = {}
+            for ev_name in g.alphabet:
+                if ev_name not in copies:
+                    continue
+                cs = copies[ev_name]
+                if g in guarded[ev_name]:
+                    k = guarded[ev_name].index(g)
+                    columns[ev_name] = [(cp.event, (lambda key: lambda gu, ac: (gu, ac) == key)(cp.choice[k])) for cp in cs]
+                else:
+                    columns[ev_name] = [(cp.event, None) for cp in cs]
+            automata.append(_build(self.c, g, self.order, columns))
+        for v in self.c.variables:
+            automata.append(self.variable_automaton(v, copies))
+        return automata, copies
+
+    def split(self, event: Event, gs: list[_Graph]) -> list[_Copy]:
+        """Copies of ``event``: one per choice of (guards, actions) in each guarded component and valuation read."""
+        choices = []
+        for g in gs:
+            keys = []
+            for t in g.transitions:
+                if t[1] == event.name and (t[3], t[4]) not in keys:
+                    keys.append((t[3], t[4]))
+            choices.append(keys)
+        out: list[_Copy] = []
+        for combo in itertools.product(*choices):
+            guards = [x for key in combo for x in key[0]]
+            actions = [(g.name, a) for g, key in zip(gs, combo) for a in key[1]]
+            out += self.valuations(event, combo, guards, actions, gs)
+        # names: e{reads,writes'}, numbered when equal; a single copy keeps the event's name
+        if len(out) == 1:
+            out[0].event = event
+            return out
+        seen: dict[str, int] = defaultdict(int)
+        for cp in out:
+            parts = [f"{x}={v}" for x, v in cp.reads.items()] + [f"{x}'={v}" for x, v in cp.writes.items()]
+            label = f"{event.name}{{{','.join(parts)}}}"
+            seen[label] += 1
+            if seen[label] > 1:
+                label += f"#{seen[label]}"
+            cp.event = Event(label, event.kind, event.observable)
+        return out
+
+    def valuations(self, event, combo, guards, actions, gs) -> list[_Copy]:
+        c = self.c
+        vars_ = self.vars
+        reads: set[str] = set()
+        for gx in guards:
+            names = identifiers(gx)
+            self.check_names(names, gx, gs)
+            if _has_prime(gx):
+                raise self.err(f"event '{event.name}': the next-state operator ' in a guard is not supported", gx.line, cls=UnsupportedError)
+            reads |= names
+        assigns: list[tuple[str, str, str, object, Expr]] = []  # (component, var, op, rhs closure, expr)
+        for comp, a in actions:
+            var = a.left.name
+            if var not in vars_:
+                raise self.err(f"action assigns '{var}', which is not a variable", a.line, comp)
+            rhs = a.right
+            if _has_prime(rhs):
+                raise self.err("the next-state operator ' in an action is not supported", a.line, comp, UnsupportedError)
+            names = identifiers(rhs)
+            self.check_names(names, rhs, gs)
+            if a.op == "=" and isinstance(rhs, Ident) and rhs.name == var:
+                continue  # x = x changes nothing
+            if a.op != "=":
+                names = names | {var}
+                rhs = Binary({"+=": "+", "-=": "-", "&=": "&", "|=": "|"}[a.op], Ident(var, line=a.line, tag=a.tag), rhs, line=a.line, tag=a.tag)
+            reads |= names
+            assigns.append((comp, var, a.op, closure(rhs, c.scope), a))
+        read_list = sorted(reads, key=self.var_order.__getitem__)
+        guard_fns = [(closure(gx, c.scope), gx) for gx in guards]
+        out = []
+        for vals in itertools.product(*[vars_[x].values for x in read_list]):
+            val = dict(zip(read_list, vals))
+            ok = True
+            for f, gx in guard_fns:
+                if not truth(self.call(f, val, gx.line)):
+                    ok = False
+                    break
+            if not ok:
+                continue
+            writes: dict[str, object] = {}
+            for comp, var, op, f, a in assigns:
+                nv = self.call(f, val, a.line, comp)
+                if isinstance(nv, bool):
+                    nv = int(nv)
+                if nv not in vars_[var].values or (isinstance(nv, Atom) != isinstance(vars_[var].values[0], Atom)):
+                    ok = False  # out of range: the transition is disabled
+                    break
+                if var in writes and writes[var] != nv:
+                    ok = False  # two components assign different values
+                    break
+                writes[var] = nv
+            if ok:
+                writes = dict(sorted(writes.items(), key=lambda kv: self.var_order[kv[0]]))
+                out.append(_Copy(event, combo, val, writes))
+        return out
+
+    def call(self, f, val, line, automaton=None):
+        try:
+            return f(val)
+        except ModelError as exc:
+            raise exc.located(file=self.c.path, line=line, automaton=automaton) from None
+
+    def check_names(self, names, e, gs):
+        for n in names:
+            if n not in self.vars:
+                raise self.err(f"unknown identifier '{n}' in a guard or action", e.line, gs[0].name if gs else None)
+
+    def variable_automaton(self, v: _Variable, copies) -> Automaton:
+        events: list[Event] = []
+        trans: list[tuple[int, int, int]] = []
+        n = len(v.values)
+        idx = {val: i for i, val in enumerate(v.values)}
+        for ev_name in sorted(copies, key=lambda e: self.order.get(e, len(self.order))):
+            for cp in copies[ev_name]:
+                if v.name not in cp.reads and v.name not in cp.writes:
+                    continue
+                j = len(events)
+                events.append(cp.event)
+                if v.name in cp.reads:
+                    old = idx[cp.reads[v.name]]
+                    new = idx[cp.writes[v.name]] if v.name in cp.writes else old
+                    trans.append((old, j, new))
+                else:
+                    new = idx[cp.writes[v.name]]
+                    trans += [(s, j, new) for s in range(n)]
+        delta = np.full((n, len(events)), -1, dtype=np.int32)
+        for s, j, t in trans:
+            delta[s, j] = t
+        marks = dict(v.markings)
+        marked = marks.pop(MARKING, np.ones(n, dtype=bool))
+        states = tuple(str(x) for x in v.values)
+        return Automaton(v.name, ComponentKind.PLANT, tuple(events), states, v.initial, delta, marked, marks)
+
+
+def _has_prime(e: Expr) -> bool:
+    if isinstance(e, Unary):
+        return e.op == "'" or _has_prime(e.sub)
+    if isinstance(e, Binary):
+        return _has_prime(e.left) or _has_prime(e.right)
+    return False
+
+
+# -- entry point ----------------------------------------------------------------------------
+
+
+def compile_module(path: str, tree) -> Model:
+    """Compile a parsed Waters module into a :class:`Model` of plain automata.
+
+    Parameters
+    ----------
+    path : str
+        The file (for messages, and to find instantiated modules beside it).
+    tree : lxml ElementTree
+        The parsed file (:func:`verifier.xmlsafe.parse_xml`).
+
+    Returns
+    -------
+    Model
+        Components in file order (foreach expansions in loop order, variable
+        automata last); events in declaration order (arrays expanded, split
+        EFA events in place of the event they split).
+
+    Raises
+    ------
+    ModelError
+        Malformed or inconsistent input; the message names file, line,
+        element and component.
+    UnsupportedError
+        Nondeterminism and the few constructs listed in the module note.
+    """
+    c = _ModuleCompiler(str(path), tree.getroot())
+    name, comment = c.compile()
+    order = {n: i for i, n in enumerate(c.events)}
+    if c.variables:
+        automata, copies = _EFACompiler(c, order).compile()
+        events: dict[str, Event] = {}
+        for n, e in c.events.items():
+            if n in copies:
+                for cp in copies[n]:
+                    events[cp.event.name] = cp.event
+            else:
+                events[n] = e
+    else:
+        for g in c.graphs:
+            if g.efa:
+                t = next(t for t in g.transitions if t[3] or t[4])
+                raise ModelError(
+                    f"edge with a guard/action block on event '{t[1]}', but the module declares no variables",
+                    file=c.path, line=t[5], element="Edge", automaton=g.name,
+                )
+        automata = [_build(c, g, order) for g in c.graphs]
+        events = dict(c.events)
+    return Model(name, events, tuple(automata), source=c.path, comment=comment, lines=dict(c.lines))
