@@ -211,7 +211,7 @@ def html_page(
     models: Mapping[str, Any] | None = None,
     renderer: str = "auto",
     title: str | None = None,
-    diff: Mapping[str, Any] | None = None,
+    diff: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
 ) -> str:
     """The HTML text of a ``verifier check --json`` document.
 
@@ -226,8 +226,8 @@ def html_page(
     renderer : str
         Passed to :func:`verifier.draw.automaton_svg`.
     title : str, optional
-    diff : mapping, optional
-        A behaviour diff (:meth:`verifier.diff.ModelDiff.to_json`) to show.
+    diff : mapping or sequence of mappings, optional
+        Behaviour diffs (:meth:`verifier.diff.ModelDiff.to_json`) to show.
 
     Returns
     -------
@@ -264,8 +264,8 @@ def html_page(
             f"<td class=\"num\">{float(c.get('seconds', 0.0)):.2f}</td><td>{_e(why)}</td></tr>"
         )
     out.append("</table>")
-    if diff is not None:
-        out.append(_diff_section(diff))
+    for d in ([diff] if isinstance(diff, Mapping) else list(diff or [])):
+        out.append(_diff_section(d))
     counter = [0]
     for c in checks:
         if c.get("verdict") == "pass":
@@ -325,7 +325,7 @@ def write_html(
     models: Mapping[str, Any] | None = None,
     renderer: str = "auto",
     title: str | None = None,
-    diff: Mapping[str, Any] | None = None,
+    diff: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
 ) -> Path:
     """Write :func:`html_page` to ``directory/index.html`` (the directory is created); returns the file."""
     directory = Path(directory)
