@@ -42,7 +42,7 @@ def main():
 def _register():
     import importlib
 
-    for mod in ("cli_model", "cli_plan", "cli_bench", "cli_certificate", "cli_report"):
+    for mod in ("cli_model", "cli_plan", "cli_bench", "cli_certificate", "cli_simulate", "cli_report"):
         try:
             importlib.import_module(f"verifier.{mod}")
         except ModuleNotFoundError as exc:  # a command module not written yet

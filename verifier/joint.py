@@ -43,9 +43,9 @@ The transition relation (the reference; the SAT encoding should follow it)
        (guard true at ``q'`` and ``m``) is entered if its precedence is at least
        the current one's (entering a mode = its first stage; from the plan mode
        the current ``pos`` and its task are saved);
-    3. otherwise, outside the plan mode, the stage ends if ``e`` is in its
-       ``until.events`` and ``until.when`` holds at ``q'``;
-    4. stages whose ``until`` has only ``when`` end while it holds (cascade);
+    3. otherwise, outside the plan mode, the stage ends if ``e`` is in the
+       ``events`` of one of its ``until`` alternatives whose ``when`` holds at ``q'``;
+    4. stages with a ``when``-only alternative that holds end (cascade);
        after the last stage ``then`` applies: ``goal``, ``resume`` (plan mode,
        ``pos`` = the restart segment of the saved task) or ``continue`` (plan
        mode, the saved ``pos``).
@@ -373,6 +373,7 @@ class Manager:
             "mode": tuple(m.name for m in self.modes),
             "stage": tuple(str(i + 1) for i in range(max_stages)),
             "task": ("none",) + tuple(str(i) for i in range(len(plan.tasks))),
+            "maneuver": ("none", "md", "m", "mr", "mup"),
             "next": ("none",) + self.event_names,
             "started": ("no", "yes"),
             "goal": ("none",) + policy.goals,
@@ -394,9 +395,8 @@ class Manager:
                         e for e in self.event_names if any(matches(p, e) for p in r.events)))
         self._trig = [[(frozenset(e for e in self.event_names if any(matches(p, e) for p in t.events)), t.guard)
                        for t in m.triggers] for m in self.modes]
-        self._until = [[None if s.until is None else
-                        (frozenset(e for e in self.event_names if any(matches(p, e) for p in s.until.events)),
-                         s.until.when) for s in m.stages] for m in self.modes]
+        self._until = [[tuple((frozenset(e for e in self.event_names if any(matches(p, e) for p in u.events)), u.when)
+                              for u in s.until) for s in m.stages] for m in self.modes]
         self._classes()
         self.states: list[tuple] = []
         self._sid: dict[tuple, int] = {}
@@ -493,6 +493,7 @@ class Manager:
             "mode": self.modes[mode].name,
             "stage": str(stage + 1),
             "task": t,
+            "maneuver": plan.tasks[int(t)].maneuver.suffix if t != "none" else "none",
             "next": nxt,
             "started": "yes" if nxt.startswith("end_") else "no",
             "goal": g,
@@ -556,8 +557,7 @@ class Manager:
                 if pos >= self.plan.end:
                     return (mode, 0, -1, -1, 1)
                 return state
-            evs, when = self._until[mode][stage]
-            if not evs and when is not None and self._holds(when, state, orc):
+            if any(not evs and self._holds(when, state, orc) for evs, when in self._until[mode][stage]):
                 state = self._advance(state)
                 continue
             return state
@@ -601,9 +601,9 @@ class Manager:
                 s_task = -1
             return self._settle((best, 0, s_pos, s_task, 0), orc)
         if not m.follows_plan:
-            evs, when = self._until[mode][stage]
-            if e in evs and (when is None or self._holds(when, state, orc)):
-                return self._settle(self._advance(state), orc)
+            for evs, when in self._until[mode][stage]:
+                if e in evs and (when is None or self._holds(when, state, orc)):
+                    return self._settle(self._advance(state), orc)
             return self._settle(state, orc)
         return state
 

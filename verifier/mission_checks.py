@@ -457,9 +457,23 @@ def _groups(setup, failing: np.ndarray, reach, make, nominal, max_groups: int, f
     else:
         order, depth, parent, pevent = reach.order, reach.depth, reach.parent, reach.pevent
     seq, keys = _fault_sequences(setup, parent, pevent, order, depth, fault, base_seq)
+    # attribute every failing state to the first failing state on its BFS path (its entry into the
+    # failing region): faults after that point are not causes
+    entry = np.full(parent.shape[0], -1, dtype=np.int64)
+    d_sorted = depth[order]
+    cuts = np.flatnonzero(np.diff(d_sorted)) + 1
+    for layer in np.split(order, cuts):
+        f = layer[failing[layer]]
+        if not f.size:
+            continue
+        p = parent[f].astype(np.int64)
+        inherit = (p >= 0) & failing[np.maximum(p, 0)]
+        entry[f[~inherit]] = f[~inherit]
+        entry[f[inherit]] = entry[p[inherit]]
     ids = np.flatnonzero(failing)
     if not ids.size:
         return []
+    seq = seq[np.where(entry >= 0, entry, 0)]
     s_ids = seq[ids]
     key = np.lexsort((ids, depth[ids], s_ids))
     ids, s_ids = ids[key], s_ids[key]

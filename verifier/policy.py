@@ -42,7 +42,8 @@ File format (TOML)::
       { events = ["off_bat", "off_cam", "off_ctd"], level = "select" },
       { events = ["rst_f"], level = "select", guard = "G_gps == On" },
     ]
-    until = { events = ["off_gps"] }   # and/or  when = "PREDICATE"
+    until = { events = ["off_gps"] }   # and/or  when = "PREDICATE"; or a list of such
+                                       # tables: the stage ends when any one is met
 
 Semantics (the reference is :mod:`verifier.joint`, which documents the
 transition relation; the simulator implements the same text independently)
@@ -53,17 +54,23 @@ transition relation; the simulator implements the same text independently)
       plan) and whose ``guard`` holds in the current state; no such rule: the
       policy's ``default``.  Rules never apply to uncontrollable events.
     * *Guards* are predicates of :mod:`verifier.predicate` over automaton states
-      (``G_gps == On``) and the manager variables ``mode``, ``stage``,
-      ``task``, ``next``, ``started`` and ``goal`` (:data:`MANAGER_VARIABLES`).
+      (``G_gps == On``) and the manager variables (:data:`MANAGER_VARIABLES`):
+      ``mode`` (a mode name), ``stage`` (``1``, ``2``, ...), ``task`` (index of
+      the plan task being flown, or interrupted; ``none``), ``maneuver`` (that
+      task's maneuver: ``md``, ``m``, ``mr``, ``mup``; ``none``), ``next`` (the
+      plan's next event in the plan mode; ``none``), ``started`` (``yes`` once
+      that task's maneuver was issued) and ``goal`` (``none``, ``plan`` or the
+      name of the cancel mode whose goal was reached).
     * *Triggers.*  After an event, every mode with a trigger matching it (and
       whose guard holds in the new automaton state and the manager state before
       the event) is a candidate; the one of highest precedence is entered if its
       precedence is at least the current mode's (a trigger of the current mode
       restarts it at its first stage).  Otherwise the current mode is *latched*.
     * *Stages.*  A mode other than the plan mode goes through its stages in
-      order.  A stage ends when an event in ``until.events`` occurs and
-      ``until.when`` holds after it; a stage with only ``when`` ends as soon as
-      ``when`` holds (also right on entry).  After the last stage, ``then``:
+      order.  ``until`` lists alternatives; a stage ends as soon as one is met:
+      an alternative with ``events`` is met when one of them occurs and its
+      ``when`` (if any) holds after it; an alternative with only ``when`` is met
+      as soon as ``when`` holds (also right on entry).  After the last stage, ``then``:
       ``goal`` ends the mission (a goal named after the mode), ``resume`` returns
       to the plan mode restarting the task that was interrupted when the plan
       mode was left (its payload switched on from all-off, its maneuver started
@@ -118,7 +125,7 @@ __all__ = [
 #: The pattern that matches the plan's next event (when controllable).
 NEXT = "@next"
 #: Names of the manager variables predicates may use.
-MANAGER_VARIABLES = ("mode", "stage", "task", "next", "started", "goal")
+MANAGER_VARIABLES = ("mode", "stage", "task", "maneuver", "next", "started", "goal")
 
 
 class Level(enum.IntEnum):
@@ -168,9 +175,11 @@ class Until:
 
 @dataclass(frozen=True)
 class Stage:
+    """A stage: its rules and the alternatives that end it (any one suffices)."""
+
     name: str
     rules: tuple[Rule, ...]
-    until: Until | None = None
+    until: tuple[Until, ...] = ()
     line: int | None = None
 
 
@@ -227,8 +236,9 @@ class Policy:
                 for r in s.rules:
                     if r.guard:
                         out.append((r.guard, r.line))
-                if s.until and s.until.when:
-                    out.append((s.until.when, s.until.line))
+                for u in s.until:
+                    if u.when:
+                        out.append((u.when, u.line))
         return out
 
 
@@ -390,22 +400,27 @@ def _mode(md, line, where: _Lines, source) -> Mode:
             lev = _level(r["level"], source, rl)
             guard = None if r.get("guard") is None else _predicate(r["guard"], f"mode '{name}': rule guard", source, rl)
             rules.append(Rule(ev, lev, guard, rl))
-        until = None
+        until = []
         if "until" in sd:
-            u = sd["until"]
+            alts = sd["until"]
             ul = where.find("until", sl)
-            if not isinstance(u, dict):
-                raise _err(f"mode '{name}': 'until' must be a table {{events, when}}", source, ul)
-            _check_keys(u, {"events", "when"}, f"'until' of mode '{name}'", source, ul)
-            ev = () if u.get("events") is None else _strings(u["events"], f"mode '{name}': until 'events'", source, ul)
-            when = None if u.get("when") is None else _predicate(u["when"], f"mode '{name}': until 'when'", source, ul)
-            if not ev and when is None:
-                raise _err(f"mode '{name}': 'until' needs 'events' or 'when'", source, ul)
-            until = Until(ev, when, ul)
+            if isinstance(alts, dict):
+                alts = [alts]
+            if not isinstance(alts, list) or not alts:
+                raise _err(f"mode '{name}': 'until' must be a table {{events, when}} or a list of them", source, ul)
+            for u in alts:
+                if not isinstance(u, dict):
+                    raise _err(f"mode '{name}': 'until' must be a table {{events, when}} or a list of them", source, ul)
+                _check_keys(u, {"events", "when"}, f"'until' of mode '{name}'", source, ul)
+                ev = () if u.get("events") is None else _strings(u["events"], f"mode '{name}': until 'events'", source, ul)
+                when = None if u.get("when") is None else _predicate(u["when"], f"mode '{name}': until 'when'", source, ul)
+                if not ev and when is None:
+                    raise _err(f"mode '{name}': 'until' needs 'events' or 'when'", source, ul)
+                until.append(Until(ev, when, ul))
         sname = sd.get("name", str(k + 1))
         if not isinstance(sname, str):
             raise _err(f"mode '{name}': a stage name must be a string", source, sl)
-        stages.append(Stage(sname, tuple(rules), until, sl))
+        stages.append(Stage(sname, tuple(rules), tuple(until), sl))
     return Mode(name, prec, tuple(stages), tuple(triggers), follows, then, str(md.get("description", "")), line)
 
 
@@ -424,7 +439,7 @@ def _validate(policy: Policy, source) -> None:
     pm = plan_modes[0]
     if pm.triggers:
         raise _err(f"the plan mode '{pm.name}' is the mode 'otherwise': it cannot have triggers", source, pm.line)
-    if len(pm.stages) != 1 or pm.stages[0].until is not None:
+    if len(pm.stages) != 1 or pm.stages[0].until:
         raise _err(f"the plan mode '{pm.name}' has exactly one stage, without 'until'", source, pm.line)
     for m in policy.modes:
         if m.follows_plan:
@@ -434,7 +449,7 @@ def _validate(policy: Policy, source) -> None:
         if not m.triggers:
             raise _err(f"mode '{m.name}' has no triggers: it can never be entered", source, m.line)
         for s in m.stages:
-            if s.until is None:
+            if not s.until:
                 raise _err(f"mode '{m.name}': stage '{s.name}' needs 'until' (when does it end?)", source, s.line)
     goal_precs = [m.precedence for m in policy.modes if m.is_goal_mode]
     for m in policy.modes:
@@ -505,8 +520,9 @@ def check_against(policy: Policy, events: Mapping[str, bool], automata: Mapping[
         for s in m.stages:
             for r in s.rules:
                 check_patterns(r.events, r.line, rule=True, what=f"mode '{m.name}' rule")
-            if s.until and s.until.events:
-                check_patterns(s.until.events, s.until.line, rule=False, what=f"mode '{m.name}' until")
+            for u in s.until:
+                if u.events:
+                    check_patterns(u.events, u.line, rule=False, what=f"mode '{m.name}' until")
     for text, line in policy.guards():
         _check_names(parse_predicate(text), variables, text, src, line)
 

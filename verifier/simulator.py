@@ -339,6 +339,7 @@ class Simulator:
             "mode": st.mode,
             "stage": str(st.stage + 1),
             "task": task,
+            "maneuver": self.tasks[int(task)].maneuver.suffix if task != "none" else "none",
             "next": r[0] if r else "none",
             "started": "yes" if r and r[0].startswith("end_") else "no",
             "goal": st.goal or "none",
@@ -479,8 +480,8 @@ class Simulator:
             mode = self._mode[st.mode]
             if mode.follows_plan:
                 return st if st.cursor is not None else SimState(q, st.mode, 0, None, goal="plan")
-            until = mode.stages[st.stage].until
-            if not until.events and until.when and self.holds(until.when, q, self.manager_variables(st)):
+            alts = mode.stages[st.stage].until
+            if any(not u.events and u.when and self.holds(u.when, q, self.manager_variables(st)) for u in alts):
                 st = self._next_stage(st)
                 continue
             return st
@@ -508,10 +509,10 @@ class Simulator:
                     if trig.guard is None or self.holds(trig.guard, q, before):
                         return self._enter(cur, m.name, q)
         if not mode.follows_plan:
-            until = mode.stages[cur.stage].until
-            if until.events and any(fnmatch.fnmatchcase(e, p) for p in until.events):
-                if until.when is None or self.holds(until.when, q, self.manager_variables(cur)):
-                    return self._settle(self._next_stage(cur), q)
+            for u in mode.stages[cur.stage].until:
+                if u.events and any(fnmatch.fnmatchcase(e, p) for p in u.events):
+                    if u.when is None or self.holds(u.when, q, self.manager_variables(cur)):
+                        return self._settle(self._next_stage(cur), q)
             return self._settle(cur, q)
         return cur
 
@@ -1058,7 +1059,8 @@ def _check_names(sim: Simulator, pol: Policy) -> None:
     from .policy import check_against
 
     mv = {"mode": tuple(m.name for m in pol.modes), "stage": tuple(str(i + 1) for i in range(8)),
-          "task": ("none",) + tuple(str(i) for i in range(len(sim.tasks))), "next": ("none",) + sim.all_events,
+          "task": ("none",) + tuple(str(i) for i in range(len(sim.tasks))),
+          "maneuver": ("none", "md", "m", "mr", "mup"), "next": ("none",) + sim.all_events,
           "started": ("no", "yes"), "goal": ("none",) + pol.goals}
     check_against(pol, dict(sim.kind), {a.name: tuple(a.states) for a in sim.automata}, mv)
 
