@@ -1,0 +1,210 @@
+"""Report writers (JUnit, SARIF, Markdown, HTML) on the JSON of ``verifier check``, and the CLI options."""
+
+import json
+import re
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+
+import pytest
+from click.testing import CliRunner
+
+from verifier.cli import main
+from verifier.reports import html_page, junit_xml, markdown_summary, sarif_log, write_all
+from verifier.reports._doc import counterexample_text, involved_components, trace_states
+
+from small_models import write_case
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    """The small model's checks run once: (directory, model, properties, JSON doc)."""
+    tmp = tmp_path_factory.mktemp("reports")
+    mp, pp = write_case(tmp)
+    out = tmp / "doc.json"
+    r = run("check", pp, "--json", out, "--quiet")
+    assert r.exit_code == 1
+    return tmp, mp, pp, json.loads(out.read_text())
+
+
+def test_doc_helpers_rebuild_states(case):
+    _, _, _, doc = case
+    cex = next(c for c in doc["checks"] if c["name"] == "controllable")["counterexample"]
+    comps, seq = trace_states(cex)
+    assert comps == ["M1", "M2", "B"] and len(seq) == 4
+    assert seq[-1] == {"M1": "W", "M2": "I", "B": "1"}
+    assert involved_components(cex) == ["M1", "B"]
+    text = counterexample_text(cex)
+    assert "s1" in text and "f1" in text and "replayed by the independent checker: yes" in text
+
+
+def test_junit_one_testcase_per_check_with_counterexample(case):
+    _, _, _, doc = case
+    root = ET.fromstring(junit_xml(doc).encode())
+    assert root.tag == "testsuites"
+    cases = root.findall("./testsuite/testcase")
+    assert [c.get("name") for c in cases] == [c["name"] for c in doc["checks"]]
+    suite = root.find("testsuite")
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("3", "2", "0")
+    by = {c.get("name"): c for c in cases}
+    assert by["nonblocking"].find("failure") is None
+    fail = by["controllable"].find("failure")
+    assert fail is not None and "f1" in fail.get("message")
+    assert "s1" in fail.text and "f1" in fail.text and "B=1" in fail.text
+    assert by["controllable"].get("line")  # the check's line in the property file
+
+
+def test_junit_unknown_is_skipped_and_error_is_error():
+    doc = {
+        "properties": "p.toml",
+        "checks": [
+            {"name": "a", "kind": "nonblocking", "verdict": "unknown", "states": 5, "transitions": 9, "seconds": 0.1, "counterexample": None, "reason": "state limit reached"},
+            {"name": "b", "kind": "invariant", "verdict": "error", "states": 0, "transitions": 0, "seconds": 0.0, "counterexample": None, "error": "unknown component 'X'"},
+        ],
+        "seconds": 0.1,
+        "exit_code": 2,
+    }
+    root = ET.fromstring(junit_xml(doc).encode())
+    a, b = root.findall("./testsuite/testcase")
+    assert "state limit" in a.find("skipped").get("message")
+    assert "unknown component" in b.find("error").get("message")
+
+
+def test_sarif_structure_points_at_model_and_component(case):
+    tmp, mp, pp, doc = case
+    log = sarif_log(doc, base=tmp)
+    assert log["version"] == "2.1.0" and "$schema" in log
+    (run_,) = log["runs"]
+    assert run_["tool"]["driver"]["name"] == "verifier"
+    assert [r["id"] for r in run_["tool"]["driver"]["rules"]] == [c["name"] for c in doc["checks"]]
+    res = {r["ruleId"]: r for r in run_["results"]}
+    assert res["nonblocking"]["kind"] == "pass" and res["nonblocking"]["level"] == "none"
+    ctl = res["controllable"]
+    assert ctl["kind"] == "fail" and ctl["level"] == "error"
+    loc = ctl["locations"][0]
+    art = loc["physicalLocation"]["artifactLocation"]
+    assert art["uri"] == "models/small.wmod" and art["uriBaseId"] == "SRCROOT"
+    assert run_["artifacts"][art["index"]]["location"]["uri"] == art["uri"]
+    assert len(run_["artifacts"][art["index"]]["hashes"]["sha-256"]) == 64
+    assert loc["logicalLocations"][0]["name"] == "B"  # the disabling specification
+    assert loc["physicalLocation"]["region"]["startLine"] > 0
+    rel = ctl["relatedLocations"][0]["physicalLocation"]["artifactLocation"]
+    assert rel["uri"] == "props/small.toml"
+    flow = ctl["codeFlows"][0]["threadFlows"][0]["locations"]
+    assert [f["executionOrder"] for f in flow] == [0, 1, 2, 3]
+    assert flow[1]["location"]["message"]["text"].startswith("step 1: s1")
+    assert run_["invocations"][0]["exitCode"] == 1
+    assert run_["originalUriBaseIds"]["SRCROOT"]["uri"].endswith("/")
+    json.dumps(log)  # serialisable
+
+
+def test_sarif_validates_against_the_schema_when_available(case, tmp_path):
+    """Validate with jsonschema against a local copy of the OASIS schema ($SARIF_SCHEMA); skipped without it."""
+    import os
+
+    jsonschema = pytest.importorskip("jsonschema")
+    path = os.environ.get("SARIF_SCHEMA")
+    if not path or not os.path.isfile(path):
+        pytest.skip("set SARIF_SCHEMA to a local sarif-schema-2.1.0.json to validate")
+    schema = json.loads(open(path).read())
+    jsonschema.validate(sarif_log(case[3]), schema)
+
+
+def test_markdown_summary(case):
+    _, _, _, doc = case
+    md = markdown_summary(doc)
+    assert md.startswith("## verifier:")
+    assert "| check | kind | verdict |" in md
+    assert md.count("<details>") == 2  # the two failing checks
+    assert "| 3 | `s1` |" in md  # the third step of the controllability counterexample
+    assert "then `f1` is disabled by `B`" in md
+
+
+def test_html_is_self_contained_with_step_tables_and_pictures(case):
+    _, _, _, doc = case
+    page = html_page(doc, renderer="python")
+    assert page.startswith("<!DOCTYPE html>")
+    assert not re.search(r"""(src|href)\s*=\s*["'](https?:|//)""", page)
+    assert "<script" not in page and "<link" not in page and "@import" not in page
+    assert page.count('<table class="steps">') == 2
+    assert page.count("<svg") == 5  # controllable: M1 and B move; invariant: M1, M2 and B
+    assert 'class="state visited"' in page
+    # every id unique (the pictures' ids are prefixed)
+    ids = re.findall(r'\bid="([^"]+)"', page)
+    assert len(ids) == len(set(ids))
+
+
+def test_html_with_graphviz_when_installed(case):
+    if shutil.which("dot") is None:
+        pytest.skip("Graphviz not installed")
+    page = html_page(case[3], renderer="graphviz")
+    assert page.count("<svg") >= 2 and "<?xml" not in page
+
+
+def test_check_options_write_every_report(case, tmp_path):
+    _, _, pp, _ = case
+    r = run("check", pp, "--quiet", "--junit", tmp_path / "j" / "r.xml", "--sarif", tmp_path / "r.sarif", "--markdown", tmp_path / "r.md", "--html", tmp_path / "html")
+    assert r.exit_code == 1  # exit codes unchanged by the report options
+    assert ET.parse(tmp_path / "j" / "r.xml").getroot().tag == "testsuites"
+    assert json.loads((tmp_path / "r.sarif").read_text())["version"] == "2.1.0"
+    assert "controllable" in (tmp_path / "r.md").read_text()
+    assert (tmp_path / "html" / "index.html").read_text().count("<svg") >= 2
+
+
+def test_check_report_passing_exit_0(tmp_path):
+    mp, pp = write_case(tmp_path)
+    pp.write_text(f'model = "../models/{mp.name}"\n\n[[check]]\nname = "nb"\nkind = "nonblocking"\n')
+    r = run("check", pp, "--quiet", "--junit", tmp_path / "r.xml")
+    assert r.exit_code == 0
+    root = ET.parse(tmp_path / "r.xml").getroot()
+    assert root.get("failures") == "0" and len(root.findall(".//testcase")) == 1
+
+
+def test_unwritable_report_is_exit_2(case, tmp_path):
+    _, _, pp, _ = case
+    (tmp_path / "file").write_text("x")
+    r = run("check", pp, "--quiet", "--junit", tmp_path / "file" / "r.xml")
+    assert r.exit_code == 2 and "cannot write report" in r.output
+
+
+def test_write_all_from_saved_json_alone(case, tmp_path):
+    """Reports are functions of the JSON document: no outcomes needed (sources from the property file)."""
+    tmp, _, _, doc = case
+    written = write_all(doc, junit=tmp_path / "a.xml", markdown=tmp_path / "a.md", html=tmp_path / "h")
+    assert [p.name for p in written] == ["a.xml", "a.md", "index.html"]
+
+
+def _chromium():
+    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Chromium not installed")
+def test_html_renders_in_headless_chromium(case, tmp_path):
+    _, _, _, doc = case
+    page = tmp_path / "h" / "index.html"
+    write_all(doc, html=page.parent)
+    shot = tmp_path / "shot.png"
+    profile = tmp_path / "profile"
+    cmd = [_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--window-size=1200,1600", f"--screenshot={shot}", page.as_uri()]
+    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert shot.is_file() and shot.stat().st_size > 10_000
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    dom = subprocess.run([_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()], capture_output=True, timeout=120, check=False)
+    text = dom.stdout.decode("utf-8", "replace")
+    assert "controllable" in text and "<svg" in text
