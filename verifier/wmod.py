@@ -40,12 +40,17 @@ from pathlib import Path
 
 from lxml import etree
 
+import numpy as np
+
 from .automaton import MARKING, Automaton, ComponentKind, Event, EventKind
+from .errors import ModelError, UnsupportedError
 from .model import Model
 from .wmod_compile import COMPONENT_KINDS, EVENT_KINDS, NS, NS_BASE, compile_module
-from .xmlsafe import parse_xml
+from .xmlsafe import local_name, parse_xml
 
-__all__ = ["read_wmod", "write_wmod", "wmod_bytes", "NS", "NS_BASE"]
+__all__ = ["read_wmod", "read_wdes", "write_wmod", "wmod_bytes", "NS", "NS_BASE", "NS_DES"]
+
+NS_DES = "http://waters.sourceforge.net/xsd/des"
 
 _KIND_NAMES = {v: k for k, v in COMPONENT_KINDS.items()}
 _EVENT_KIND_NAMES = {v: k for k, v in EVENT_KINDS.items()}
@@ -86,6 +91,139 @@ def read_wmod(path: str | Path, data: bytes | None = None) -> Model:
     path = str(path)
     tree = parse_xml(path, data)
     return compile_module(path, tree)
+
+
+# -- Waters product DES files (.wdes) ---------------------------------------------------
+
+
+def read_wdes(path: str | Path, data: bytes | None = None) -> Model:
+    """Read a Waters product DES file (``.wdes``: already compiled automata).
+
+    Format: namespace ``http://waters.sourceforge.net/xsd/des``; a
+    ``ProductDES`` with an ``EventList`` of ``Event`` (``Kind``,
+    ``Observable``) and an ``AutomataList`` of ``Automaton`` (``Kind``,
+    ``Name``), each with an ``EventRefList`` (its alphabet, propositions
+    included), a ``StateList`` of ``State`` (``Initial``; an ``EventRefList``
+    of the propositions holding there) and a ``TransitionList`` of
+    ``Transition`` (``Source``, ``Event``, ``Target``).  Marking as in
+    modules: an automaton whose alphabet lacks ``:accepting`` has every
+    state marked.
+
+    Raises
+    ------
+    ModelError
+        Unknown events or states, bad kinds, no initial state.
+    UnsupportedError
+        Several initial states or nondeterminism.
+    """
+    path = str(path)
+    root = parse_xml(path, data).getroot()
+
+    def err(reason, el, automaton=None, cls=ModelError):
+        return cls(reason, file=path, line=el.sourceline, element=local_name(el), automaton=automaton)
+
+    def kids(el, tag=None):
+        for ch in el:
+            if isinstance(ch.tag, str) and (tag is None or local_name(ch) == tag):
+                yield ch
+
+    def flag(el, attr, default):
+        v = el.get(attr)
+        if v is None:
+            return default
+        if v.strip().lower() in ("true", "1"):
+            return True
+        if v.strip().lower() in ("false", "0"):
+            return False
+        raise err(f"attribute {attr}: expected true or false, got '{v}'", el)
+
+    if local_name(root) != "ProductDES":
+        raise err(f"root element is <{local_name(root)}>, expected <ProductDES>", root)
+    events: dict[str, Event] = {}
+    comps: list[Automaton] = []
+    lines: dict[str, int] = {}
+    comment = ""
+    for sec in kids(root):
+        tag = local_name(sec)
+        if tag == "Comment":
+            comment = (sec.text or "").strip()
+        elif tag == "EventList":
+            for ev in kids(sec):
+                name, kind = ev.get("Name"), ev.get("Kind")
+                if not name or kind not in EVENT_KINDS:
+                    raise err(f"event needs a Name and a Kind (got {name!r}, {kind!r})", ev)
+                if name in events:
+                    raise err(f"event '{name}' declared twice", ev)
+                events[name] = Event(name, EVENT_KINDS[kind], flag(ev, "Observable", True))
+        elif tag == "AutomataList":
+            for au in kids(sec):
+                a = _wdes_automaton(au, events, err, kids, flag)
+                if a.name in lines:
+                    raise err(f"duplicate automaton name '{a.name}' (first at line {lines[a.name]})", au, a.name)
+                lines[a.name] = au.sourceline
+                comps.append(a)
+        else:
+            raise err(f"unexpected element <{tag}> in <ProductDES>", sec)
+    return Model(root.get("Name") or Path(path).stem, events, tuple(comps), source=path, comment=comment, lines=lines)
+
+
+def _wdes_automaton(au, events, err, kids, flag) -> Automaton:
+    name, kind = au.get("Name"), au.get("Kind")
+    if not name:
+        raise err("automaton without a Name", au)
+    if kind not in COMPONENT_KINDS:
+        raise err(f"unknown automaton Kind '{kind}'", au, name)
+    alphabet: list[Event] = []
+    props: list[str] = []
+    states: list[tuple[str, bool, set[str], object]] = []
+    trans = []
+    for sec in kids(au):
+        tag = local_name(sec)
+        if tag == "EventRefList":
+            for r in kids(sec):
+                e = events.get(r.get("Name"))
+                if e is None:
+                    raise err(f"unknown event '{r.get('Name')}'", r, name)
+                (props if e.is_proposition else alphabet).append(e.name if e.is_proposition else e)
+        elif tag == "StateList":
+            for st in kids(sec):
+                here = {r.get("Name") for lst in kids(st, "EventRefList") for r in kids(lst)}
+                states.append((st.get("Name"), flag(st, "Initial", False), here, st))
+        elif tag == "TransitionList":
+            trans += list(kids(sec))
+        else:
+            raise err(f"unexpected element <{tag}> in automaton", sec, name)
+    index: dict[str, int] = {}
+    for sname, _, here, st in states:
+        if sname is None:
+            raise err("state without a Name", st, name)
+        if sname in index:
+            raise err(f"duplicate state name '{sname}'", st, name)
+        index[sname] = len(index)
+        for p in here:
+            if p not in props:
+                raise err(f"state '{sname}' carries '{p}', which is not a proposition of the automaton", st, name)
+    inits = [i for i, s in enumerate(states) if s[1]]
+    if len(inits) != 1:
+        if not inits:
+            raise err("no initial state", au, name)
+        raise err(f"{len(inits)} initial states; exactly one is required (nondeterministic automata are not supported)", au, name, UnsupportedError)
+    col = {e.name: j for j, e in enumerate(alphabet)}
+    delta = np.full((len(states), len(alphabet)), -1, dtype=np.int32)
+    for tr in trans:
+        src, ev, dst = tr.get("Source"), tr.get("Event"), tr.get("Target")
+        for s in (src, dst):
+            if s not in index:
+                raise err(f"transition {src} -{ev}-> {dst}: unknown state '{s}'", tr, name)
+        if ev not in col:
+            raise err(f"transition {src} -{ev}-> {dst}: event '{ev}' is not in the automaton's alphabet", tr, name)
+        cur = delta[index[src], col[ev]]
+        if cur >= 0 and cur != index[dst]:
+            raise err(f"nondeterministic: state '{src}' has two '{ev}' transitions; nondeterministic automata are not supported", tr, name, UnsupportedError)
+        delta[index[src], col[ev]] = index[dst]
+    pv = {p: np.array([p in s[2] for s in states], dtype=bool) for p in props}
+    marked = pv.pop(MARKING, np.ones(len(states), dtype=bool))
+    return Automaton(name, COMPONENT_KINDS[kind], tuple(alphabet), tuple(s[0] for s in states), inits[0], delta, marked, pv)
 
 
 # -- writer ------------------------------------------------------------------------

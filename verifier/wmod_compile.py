@@ -454,9 +454,10 @@ class _ModuleCompiler:
             raise self.err(f"required event parameter '{name}' is not bound by the instance", ed)
         if name in self.bindings:
             raise self.err(f"instance binds '{name}', which is a local event, not a parameter", ed)
-        # Local events of an instance are qualified by the instance name; the
-        # propositions (':accepting', ...) are shared by all modules.
-        full = name if (not self.prefix or name.startswith(":")) else self.prefix + name
+        # Local events of an instance are qualified by the instance name, the
+        # propositions too (Waters: an unbound ':accepting' of instance 'm'
+        # compiles to 'm.:accepting', so it does not mark the global product).
+        full = self.prefix + name
         for idx in itertools.product(*[r.values() for r in ranges]):
             ev_name = index_name(full, idx)
             ev = Event(ev_name, kind, observable)
@@ -465,7 +466,7 @@ class _ModuleCompiler:
                 raise self.err(f"event '{ev_name}' is declared twice with different kinds", ed)
             self.events[ev_name] = ev
             entries[tuple(idx)] = [ev]
-        if self.parent is not None and self.prefix and not name.startswith(":"):
+        if self.parent is not None and self.prefix:
             # the parent may name this instance's local events as inst.name
             qual = self.prefix + name
             if qual not in self.parent.symbols.table:
