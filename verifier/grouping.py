@@ -84,7 +84,7 @@ def group_components(
     *,
     max_group_states: int = 20_000,
     target_space: int = DENSE_LIMIT,
-    min_gain: float = 0.5,
+    min_gain: float = 0.8,
     time_budget: float = 1.0,
     neighbours: int = 3,
 ):
