@@ -190,6 +190,62 @@ def test_product_is_independent_of_component_order(m, rnd):
     assert check_equivalence([a], [b]).holds
 
 
+def heap(name: str, n: int, marked=(0,)) -> Automaton:
+    """n states, i -a-> 2i+1 and i -b-> 2i+2 (mod n): every state reachable, depth about log2(n).
+
+    Shallow on purpose: the engine's layer-synchronous BFS pays a fixed numpy
+    cost per layer, so a deep (ring-shaped) 140,000-state product takes it
+    seconds where the dict-based reference needs a fraction of one.
+    """
+    states = [f"r{i}" for i in range(n)]
+    trans = [(states[i], "a", states[(2 * i + 1) % n]) for i in range(n)]
+    trans += [(states[i], "b", states[(2 * i + 2) % n]) for i in range(n)]
+    return Automaton.from_transitions(
+        name, ComponentKind.PLANT, [EVENTS["a"], EVENTS["b"]], states, states[0], trans, marked=[states[i] for i in marked]
+    )
+
+
+@settings(max_examples=15, **SETTINGS)
+@given(models(plants=(1, 2), specs=(1, 2), budget=40), st.integers(257, 300), st.sampled_from(["dense", "hash", "chunked"]))
+def test_large_component_local_state_types(m, n, mode):
+    """A component of more than 256 states (16-bit local states) in a product."""
+    comps = (heap("BIG", n, marked=(0, n // 2)),) + m.components
+    with index_mode(mode):
+        eng = product(comps)
+        nb = check_nonblocking(comps)
+    r = ref.sync_product(refs(comps))
+    assert_matches_reference(eng, r)
+    blocking = ref.blocking_states(r)
+    assert nb.holds == (not blocking)
+    if blocking:
+        assert len(nb.counterexample.trace) == ref.shortest(r, blocking)
+        confirm(nb.counterexample, comps)
+
+
+def test_very_large_component_local_state_types():
+    """A component of more than 65,536 states (32-bit local states)."""
+    big = heap("BIG", 65_600, marked=(0,))
+    toggle = Automaton.from_transitions(
+        "T", ComponentKind.SPEC, [EVENTS["a"], EVENTS["u"]], ["x", "y"], "x",
+        [("x", "a", "y"), ("y", "a", "x"), ("y", "u", "y")], marked=["x"],
+    )
+    comps = (big, toggle)
+    eng = product(comps)
+    r = ref.sync_product(refs(comps))
+    assert (eng.n_states, eng.n_transitions) == (len(r["states"]), ref.n_transitions(r))
+    assert int(np.count_nonzero(eng.marked)) == len(r["marked"])
+    nb = check_nonblocking(comps)
+    assert nb.details["depth"] == max(r["depth"].values())
+    assert nb.holds == (not ref.blocking_states(r))
+    text = "not (BIG == r65599 and T == y)"
+    res = check_invariant(comps, text)
+    far = ref.violating_states(refs(comps), r, ("not", ("and", [("eq", "BIG", "r65599"), ("eq", "T", "y")])))
+    assert res.holds == (not far)
+    if far:
+        assert len(res.counterexample.trace) == ref.shortest(r, far)
+        confirm(res.counterexample, comps, predicate=bind(text, comps))
+
+
 # -- nonblocking --------------------------------------------------------------------
 
 
