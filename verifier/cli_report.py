@@ -326,19 +326,22 @@ def draw_cmd(model, component, output, renderer, as_dot, highlight):
 
 @main.command("plot")
 @click.argument("scenario", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True, help="PNG or SVG file.")
-def plot_cmd(scenario, output):
-    """Plot a simulator scenario's trajectory and mode timeline (needs verifier.simulator)."""
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True, help="SVG file (or PNG, rendered by headless Chromium).")
+@click.option("--seed", type=int, default=None, help="Seed of the run (default: the scenario's).")
+def plot_cmd(scenario, output, seed):
+    """Plot a simulator scenario: the vehicle's trajectory (surface / under water) and the mode timeline."""
     if importlib.util.find_spec("verifier.simulator") is None:
         click.echo(
-            "error: trajectory and mode-timeline plots are not available yet: they need the simulator "
+            "error: trajectory and mode-timeline plots are not available: they need the simulator "
             "(verifier/simulator.py), which this installation does not have",
             err=True,
         )
         sys.exit(EXIT_ERROR)
-    click.echo(
-        "error: verifier.simulator is installed, but 'verifier plot' does not know its interface yet "
-        "(see docs/ci.md, 'Pictures')",
-        err=True,
-    )
-    sys.exit(EXIT_ERROR)
+    from .plot import timeline_svg, write_plot
+    from .simulator import load_scenario, run_scenario
+
+    sc = load_scenario(scenario)
+    run = run_scenario(sc, seed=seed)
+    write_plot(timeline_svg(run, title=f"scenario {getattr(sc, 'name', scenario.stem)}"), output)
+    click.echo(f"wrote {output} ({run.outcome} after {len(run.steps)} events)", err=True)
+    sys.exit(EXIT_PASS)
