@@ -190,7 +190,7 @@ def simulate_command(scenario, model, policy, mission, order, nominal, seed, cam
 @click.argument("properties", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--only", multiple=True, help="Run only the checks with these names.")
 @click.option("--all-failures", is_flag=True, help="Every failure group (by fault sequence), one replayed trace each.")
-@click.option("--max-groups", type=click.IntRange(min=1), default=None, help="Traces kept per check with --all-failures (default 40).")
+@click.option("--max-groups", type=click.IntRange(min=1), default=None, help="Traces kept per check with --all-failures (default 20).")
 @click.option("--states", "states_mode", type=click.Choice(["changed", "all", "none"]), default="changed", show_default=True)
 @click.option("--json", "json_out", is_flag=False, flag_value="-", default=None, metavar="[FILE]", help="JSON output.")
 @click.option("--quiet", "-q", is_flag=True, help="With --json FILE: no table on stdout.")
@@ -246,14 +246,21 @@ def mission_check_command(properties, only, all_failures, max_groups, states_mod
         if r.counterexample is not None:
             click.echo(counterexample_table(r.counterexample, states=states_mode))
             click.echo("replayed by the reference simulator: " + ("yes" if o.replayed else "NO"))
+        causes = r.details.get("failure_causes")
+        if causes:
+            click.echo(f"\n{len(causes)} distinct cause(s) (event entering the failing region, mode, what is disabled):")
+            click.echo(table(["#", "states", "groups", "entered by", "mode", "stuck on", "shortest example"],
+                             [[i + 1, c["states"], c["groups"], c["entered_by"], c["mode"],
+                               "; ".join(f"{e} by {d}" for e, d in c["stuck_on"].items())[:70] or "-",
+                               " ".join(c["example"])] for i, c in enumerate(causes[:60])], right=[0, 1, 2]))
         groups = r.details.get("failure_groups")
         if groups:
-            click.echo(f"\n{len(groups)} failure group(s) (fault events on the way, shortest first):")
+            click.echo(f"\n{r.details.get('groups')} failure group(s) (fault events on the way, shortest first):")
             click.echo(table(["#", "length", "states", "faults", "replayed", "why"],
                              [[i + 1, g["length"], g["states"], " ".join(g["faults"]) or "(none)",
                                {True: "yes", False: "NO"}.get(g.get("replayed"), "-"),
                                (g.get("counterexample") or {}).get("message", "")[:90]]
-                              for i, g in enumerate(groups[:200])], right=[0, 1, 2]))
-            if len(groups) > 200:
-                click.echo(f"... and {len(groups) - 200} more (see --json)")
+                              for i, g in enumerate(groups[:40])], right=[0, 1, 2]))
+            if r.details.get("groups", 0) > 40:
+                click.echo(f"... and {r.details['groups'] - 40} more (see --json)")
     sys.exit(code)

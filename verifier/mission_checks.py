@@ -41,8 +41,11 @@ Idea (``shared/spec/mission-manager.md`` section 5)
     is a fault), ``goal`` (a predicate; default ``goal != none`` -- plan done or a
     cancel mode completed -- and ``goal == plan`` for ``mission-reachable``),
     ``all_failures`` (``"true"``: every failing state grouped by the sequence of
-    fault events on its shortest path, shortest group first, one trace per
-    group) and ``max_groups`` (traces kept, default 40).  Values are strings or
+    fault events on its shortest path up to its entry into the failing region,
+    shortest group first, one replayed trace per group; the groups are also
+    summarised by *cause*: the event that entered the failing region, the mode,
+    and the automata that disable the manager's ``select`` events there) and
+    ``max_groups`` (traces kept, default 20; at most 400 groups are listed).  Values are strings or
     lists of strings (the property-file reader's convention).
 
 Evidence
@@ -472,7 +475,7 @@ def _groups(setup, failing: np.ndarray, reach, make, nominal, max_groups: int, f
         entry[f[inherit]] = entry[p[inherit]]
     ids = np.flatnonzero(failing)
     if not ids.size:
-        return []
+        return {"groups": [], "total": 0, "causes": []}
     seq = seq[np.where(entry >= 0, entry, 0)]
     s_ids = seq[ids]
     key = np.lexsort((ids, depth[ids], s_ids))
@@ -482,8 +485,17 @@ def _groups(setup, failing: np.ndarray, reach, make, nominal, max_groups: int, f
     reps = [(int(depth[ids[k]]), int(ids[k]), int(s_ids[k]), int(c)) for k, c in zip(firsts, counts)]
     reps.sort(key=lambda r: (r[0], len(keys[r[2]]), r[1]))
     out = []
+    causes: dict[tuple, dict] = {}
+    names = setup.cl.event_names
     for n, (d, s, sq, count) in enumerate(reps):
         item = {"faults": list(keys[sq]), "states": count, "length": d}
+        sig = _signature(setup, s)
+        c = causes.get(sig)
+        if c is None:
+            c = causes[sig] = {"entered_by": sig[0], "mode": sig[1], "stuck_on": dict(sig[2]), "groups": 0,
+                               "states": 0, "example": list(keys[sq]), "example_length": d}
+        c["groups"] += 1
+        c["states"] += count
         if n < max_groups:
             cex = make(s)
             ok, msg = _confirm(setup, cex, nominal)
@@ -491,8 +503,27 @@ def _groups(setup, failing: np.ndarray, reach, make, nominal, max_groups: int, f
             if not ok:
                 item["replay_message"] = msg
             item["counterexample"] = cex.to_json()
-        out.append(item)
-    return out
+        if n < MAX_LISTED_GROUPS:
+            out.append(item)
+    summary = sorted(causes.values(), key=lambda c: (-c["states"], c["example_length"]))
+    return {"groups": out, "total": len(reps), "causes": summary}
+
+
+MAX_LISTED_GROUPS = 400
+
+
+def _signature(setup, s: int) -> tuple:
+    """A failure's cause: the event that entered the failing region, the mode, and who disables what."""
+    g = setup.graph
+    ev = int(g.pevent[s])
+    why = _why(setup, s)
+    stuck = {}
+    for e, d in why.get("select", {}).items():
+        if d != "enabled":
+            stuck[e] = ",".join(sorted(d))
+    if "next" in why and why.get("next_disabled_by"):
+        stuck[why["next"]] = ",".join(sorted(why["next_disabled_by"]))
+    return (setup.cl.event_names[ev] if ev >= 0 else "(initial)", why["manager"]["mode"], tuple(sorted(stuck.items())))
 
 
 def _region_edges(g: JointGraph, allowed: np.ndarray, region: np.ndarray) -> int:
@@ -505,8 +536,9 @@ def _outcome(spec, result: Result, setup, nominal, groups=None) -> Outcome:
     if result.counterexample is not None:
         replayed, msg = _confirm(setup, result.counterexample, nominal)
     if groups is not None:
-        result = replace(result, details={**result.details, "failure_groups": groups,
-                                          "groups": len(groups)})
+        result = replace(result, details={**result.details, "groups": groups["total"],
+                                          "failure_causes": groups["causes"], "failure_groups": groups["groups"]})
+        groups = groups["groups"]
         if any(gr.get("replayed") is False for gr in groups):
             bad = next(gr for gr in groups if gr.get("replayed") is False)
             return Outcome(spec, result, error="internal error: the simulator refuted a failure trace "
@@ -519,7 +551,7 @@ def _outcome(spec, result: Result, setup, nominal, groups=None) -> Outcome:
 
 def _all_failures(spec) -> tuple[bool, int]:
     af = _opt(spec, "all_failures", "false", ("true", "false")) == "true"
-    mg = _opt(spec, "max_groups", "40")
+    mg = _opt(spec, "max_groups", "20")
     try:
         mg = int(mg)
     except ValueError:
