@@ -18,14 +18,21 @@ deterministic automata and models from :mod:`tests.strategies`:
 * ``check_inclusion`` / ``check_equivalence``: verdicts and counterexample
   lengths;
 * ``check_invariant`` on random predicates: verdict, number of violating
-  states, counterexample length;
+  states, counterexample length; the two predicate evaluators;
+* ``local_plant`` / ``local_synthesis`` / ``check_nonconflict``, and the local
+  modular theorem on random product systems;
+* state limits (UNKNOWN exactly when the product is larger) and early stops;
+* components of more than 256 and 65,536 states (16- and 32-bit local states);
 * ``.wmod`` round trips.
 
 Every counterexample is replayed by :func:`verifier.trace.check_counterexample`.
 
 The state index of the search (dense, hashed, hashed with multi-word keys) and
-the BFS chunk size are drawn per example: small models would otherwise only
-exercise the dense index and one chunk per layer.
+the BFS chunk size are drawn per example, and nonblocking runs with and
+without pre-composition (:mod:`verifier.grouping`): small models would
+otherwise only exercise the dense index, one chunk per layer and no grouping.
+The internals are switched by patching module constants and keyword defaults
+for the duration of one call; no library module is edited.
 """
 
 from __future__ import annotations
@@ -40,17 +47,28 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 import verifier.explore as explore_mod
 import verifier.grouping as grouping_mod
 import verifier.statespace as statespace
-from verifier.automaton import MARKING, Automaton, ComponentKind, Event, EventKind, accessible, coaccessible, is_nonblocking_automaton, restrict, trim
+from verifier.automaton import (
+    MARKING,
+    Automaton,
+    ComponentKind,
+    Event,
+    EventKind,
+    accessible,
+    coaccessible,
+    is_nonblocking_automaton,
+    restrict,
+    trim,
+)
 from verifier.controllability import check_controllability
+from verifier.errors import LimitReached
 from verifier.invariant import check_invariant
 from verifier.language import check_equivalence, check_inclusion
 from verifier.model import Model
 from verifier.modular import check_nonconflict, local_modular_synthesis, local_plant, local_synthesis
 from verifier.nonblocking import check_nonblocking
 from verifier.predicate import bind
-from verifier.resources import Limits
-from verifier.errors import LimitReached
 from verifier.product import product
+from verifier.resources import Limits
 from verifier.result import Verdict
 from verifier.synthesis import supcon
 from verifier.trace import check_counterexample
