@@ -54,10 +54,11 @@ def display_path(path: str | Path | None) -> str | None:
     """``path`` relative to the working directory when it is inside it (for people), else as given."""
     if path is None:
         return None
+    p = Path(path).resolve()
     try:
-        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
+        return p.relative_to(Path.cwd().resolve()).as_posix()
     except ValueError:
-        return str(path)
+        return str(p)
 
 
 def sources(doc: Mapping[str, Any], outcomes: Sequence[Any] | None = None) -> dict[str, Source]:
