@@ -82,8 +82,24 @@ def test_draw_command(tmp_path):
     assert run("draw", mp, "B", "--highlight", "7").exit_code == 2
 
 
-def test_plot_says_when_the_simulator_is_missing(tmp_path):
-    r = run("plot", tmp_path / "s.toml", "-o", tmp_path / "p.svg")
-    assert r.exit_code == 2
+def test_plot_of_a_scenario(tmp_path):
+    from conftest import ROOT
+
     if importlib.util.find_spec("verifier.simulator") is None:
-        assert "not available yet" in r.output
+        r = run("plot", tmp_path / "s.toml", "-o", tmp_path / "p.svg")
+        assert r.exit_code == 2 and "not available" in r.output
+        return
+    out = tmp_path / "p.svg"
+    r = run("plot", ROOT / "models" / "auv" / "scenarios" / "II-gps-then-fault.toml", "-o", out)
+    assert r.exit_code == 0, r.output
+    svg = out.read_text()
+    root = ET.fromstring(svg)
+    assert root.tag == SVG + "svg" and "gps" in svg and "fpos" in svg and "under water" in svg
+    assert run("plot", tmp_path / "missing.toml", "-o", out).exit_code == 2
+    assert run("plot", ROOT / "models" / "auv" / "scenarios" / "II-gps-then-fault.toml", "-o", tmp_path / "p.txt").exit_code == 2
+
+
+def test_vertical_track():
+    from verifier.plot import vertical_track
+
+    assert vertical_track(["a", "in_h2o", "b", "out_h2o"]) == [0, 0, 1, 1, 0]

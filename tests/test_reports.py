@@ -208,3 +208,24 @@ def test_html_renders_in_headless_chromium(case, tmp_path):
     dom = subprocess.run([_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()], capture_output=True, timeout=120, check=False)
     text = dom.stdout.decode("utf-8", "replace")
     assert "controllable" in text and "<svg" in text
+
+
+def test_example_workflow_uses_existing_options():
+    """Every option of every 'verifier ...' command line in docs/examples/verify.yml exists."""
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "examples" / "verify.yml").read_text()
+    joined = re.sub(r"\\\n\s*", " ", text)
+    lines = [ln.strip().removeprefix("run:").strip() for ln in joined.splitlines()]
+    lines = [ln for ln in lines if ln.startswith("verifier ")]
+    assert len(lines) >= 4
+    for ln in lines:
+        words = ln.split()
+        cmd = main.get_command(None, words[1])
+        assert cmd is not None, ln
+        if hasattr(cmd, "get_command"):  # a group: 'verifier certificate audit'
+            cmd = cmd.get_command(None, words[2])
+        known = {o for p in cmd.params for o in getattr(p, "opts", [])}
+        for w in words:
+            if w.startswith("--"):
+                assert w in known, f"{w} in: {ln}"
