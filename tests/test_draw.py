@@ -45,7 +45,11 @@ def test_highlight_of_a_trace():
     svg = automaton_svg(a, hl, renderer="python")
     assert svg.count('class="state visited"') == 2 and "#dc2626" in svg
     dot = to_dot(a, hl)
-    assert 'penwidth=3' in dot and '"I" -> "W" [label="s1", color="#dc2626"' in dot
+    assert "#dc2626" in dot and "s1" in dot and dot.startswith("digraph")
+    from verifier.draw import _own_dot
+
+    own = _own_dot(a, hl)
+    assert 'penwidth=3' in own and '"I" -> "W" [label="s1", color="#dc2626"' in own
     with pytest.raises(ValueError):
         trace_path(a, ["s1"], ["I"])
 

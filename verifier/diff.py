@@ -269,7 +269,10 @@ def load_model_ref(ref: str | Path, *, cwd: str | Path | None = None) -> Model:
     ModelError
         Unreadable file, unknown revision or path, malformed model.
     """
-    from .wmod import read_wmod
+    try:  # every format the toolkit reads
+        from .io import read_model as read_wmod
+    except ImportError:
+        from .wmod import read_wmod
 
     ref = str(ref)
     p = Path(cwd or ".") / ref if not Path(ref).is_absolute() else Path(ref)

@@ -25,8 +25,9 @@ state gets a thick red outline, the transitions the trace took are drawn in
 red.  :func:`trace_path` computes what to highlight from a component's state
 sequence along a trace.
 
-A colleague's ``verifier.dot`` (DOT export) may replace :func:`to_dot` once it
-exists; the DOT written here is deliberately plain.
+The DOT comes from :mod:`verifier.dot` (the toolkit's DOT export, which
+understands :class:`Highlight`) when it is installed; a plain writer of its
+own is the fallback.
 
 The output is an SVG fragment without an XML prolog, suitable both for a file
 and for inlining into an HTML page.  Nothing here prints.
@@ -135,7 +136,19 @@ def _dot_id(s: str) -> str:
 
 
 def to_dot(a: Automaton, highlight: Highlight | None = None) -> str:
-    """Graphviz DOT source of ``a`` (left to right; see the module note for the conventions)."""
+    """Graphviz DOT source of ``a`` (left to right; see the module note for the conventions).
+
+    Uses :func:`verifier.dot.automaton_dot` (the toolkit's DOT export) when it is
+    installed, else the plain writer of this module.
+    """
+    try:
+        from .dot import automaton_dot
+    except ImportError:
+        return _own_dot(a, highlight)
+    return automaton_dot(a, highlight=highlight or Highlight())
+
+
+def _own_dot(a: Automaton, highlight: Highlight | None = None) -> str:
     hl = highlight or Highlight()
     unc = {e.name for e in a.events if e.uncontrollable}
     lines = [
