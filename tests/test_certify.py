@@ -215,3 +215,13 @@ def test_repository_baseline_rejects_a_copy_without_e_sub_gps(tmp_path):
     r = run("certify", pp, "--baseline", ROOT / "reports" / "auv" / "certificate.json", "--quiet")
     assert r.exit_code == 1
     assert "got worse" in r.output and "in_h2o on_gps" in r.output
+
+
+def test_repository_baseline_audits():
+    """The committed baseline of properties/auv.toml: its copy has its hash, its checks all pass."""
+    cert = ROOT / "reports" / "auv" / "certificate.json"
+    a = audit(cert)
+    assert a.valid, a.to_json()
+    c = load_baseline(cert)
+    assert {x["verdict"] for x in c["checks"]} == {"pass"}
+    assert (cert.parent / "index.html").is_file()

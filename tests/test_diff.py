@@ -12,7 +12,7 @@ from verifier.diff import closed_loop, confirm_witness, diff_models, load_model_
 from verifier.errors import ModelError
 from verifier.wmod import write_wmod
 
-from small_models import buffer, machine, model
+from small_models import machine, model
 
 
 def run(*args):
