@@ -216,18 +216,29 @@ class _Symbols:
 # -- parsed graph pieces ----------------------------------------------------------------
 
 
+class _GA:
+    """A guard/action block, interned: equal blocks are the same object (cheap to hash)."""
+
+    __slots__ = ("guards", "actions")
+
+    def __init__(self, guards: tuple[Expr, ...], actions: tuple[Expr, ...]):
+        self.guards = guards
+        self.actions = actions
+
+    def __bool__(self) -> bool:
+        return bool(self.guards or self.actions)
+
+
+_NO_GA = _GA((), ())
+
+
 @dataclass
 class _Edge:
     src: str
     dst: str
     events: list[Event]
-    guards: tuple[Expr, ...]
-    actions: tuple[Expr, ...]
+    ga: _GA
     line: int | None
-
-    @property
-    def efa(self) -> bool:
-        return bool(self.guards or self.actions)
 
 
 @dataclass
@@ -240,12 +251,12 @@ class _Graph:
     alphabet: dict[str, Event]
     props: dict[str, Event]
     nodes: list[tuple[str, bool, list[Event], int | None]]
-    # (source simple node, event, target simple node, guards, actions, line)
-    transitions: list[tuple[str, str, str, tuple, tuple, int | None]] = field(default_factory=list)
+    # (source simple node, event, target simple node, guard/action block, line)
+    transitions: list[tuple[str, str, str, _GA, int | None]] = field(default_factory=list)
 
     @property
     def efa(self) -> bool:
-        return any(t[3] or t[4] for t in self.transitions)
+        return any(t[3] for t in self.transitions)
 
 
 @dataclass
@@ -278,12 +289,14 @@ class _ModuleCompiler:
             self.variables: list[_Variable] = []
             self.lines: dict[str, int] = {}
             self.stack: list[str] = [str(Path(path).resolve())]
+            self.interned: dict[tuple, _GA] = {}
         else:
             self.events = parent.events
             self.graphs = parent.graphs
             self.variables = parent.variables
             self.lines = parent.lines
             self.stack = parent.stack
+            self.interned = parent.interned
 
     # -- errors -------------------------------------------------------------------------
 
@@ -730,7 +743,13 @@ class _ModuleCompiler:
         for a in actions:
             if not (isinstance(a, Binary) and a.op in ASSIGNMENTS and isinstance(a.left, Ident)):
                 raise ModelError("an action must assign a variable (x = e, x += e, ...)", file=self.path, line=a.line, element=a.tag, automaton=name)
-        return _Edge(src, dst, evs, tuple(guards), tuple(actions), edge.sourceline)
+        if not guards and not actions:
+            return _Edge(src, dst, evs, _NO_GA, edge.sourceline)
+        key = (tuple(guards), tuple(actions))
+        ga = self.interned.get(key)
+        if ga is None:
+            ga = self.interned[key] = _GA(*key)
+        return _Edge(src, dst, evs, ga, edge.sourceline)
 
     def efa_expr(self, el, scope: Scope, automaton) -> Expr:
         """A guard or action with constants and foreach variables substituted; variables stay symbolic."""
@@ -799,7 +818,7 @@ class _ModuleCompiler:
         if not groups:
             for ed in edges:
                 for e in ed.events:
-                    out.append((ed.src, e.name, ed.dst, ed.guards, ed.actions, ed.line))
+                    out.append((ed.src, e.name, ed.dst, ed.ga, ed.line))
             return out
         containing: dict[str, list[str]] = {n: [g for g in groups if n in members[g]] for n in simple}
         for ev, eds in by_event.items():
@@ -822,7 +841,7 @@ class _ModuleCompiler:
                         dst = targets[0]
                     else:
                         dst = ed.dst
-                    out.append((n, ev, dst, ed.guards, ed.actions, ed.line))
+                    out.append((n, ev, dst, ed.ga, ed.line))
         return out
 
     # -- variables (EFA) ----------------------------------------------------------------
@@ -937,8 +956,9 @@ class _ModuleCompiler:
 def _build(c: _ModuleCompiler, g: _Graph, order: dict[str, int], columns=None) -> Automaton:
     """The automaton of a (non-EFA or already split) graph.
 
-    ``columns`` maps an alphabet event name to a list of ``(Event, predicate
-    on the transition's (guards, actions))`` pairs, for split events.
+    ``columns`` maps a split event's name to ``(copies, by_key)``: the copy
+    events, and for a guarded component the positions of the copies each
+    ``(guards, actions)`` choice takes (``None``: every copy).
     """
     name = g.name
     if not g.nodes:
@@ -955,22 +975,26 @@ def _build(c: _ModuleCompiler, g: _Graph, order: dict[str, int], columns=None) -
         )
     base = sorted(g.alphabet.values(), key=lambda e: order.get(e.name, len(order)))
     events: list[Event] = []
-    col_of: dict[str, list[tuple[int, object]]] = {}
+    first: dict[str, int] = {}  # event -> its first column
+    split: dict[str, tuple[int, dict | None]] = {}
     for e in base:
+        first[e.name] = len(events)
         if columns is not None and e.name in columns:
-            col_of[e.name] = []
-            for copy, pred in columns[e.name]:
-                col_of[e.name].append((len(events), pred))
-                events.append(copy)
+            copies, by_key = columns[e.name]
+            split[e.name] = (len(copies), by_key)
+            events += copies
         else:
-            col_of[e.name] = [(len(events), None)]
             events.append(e)
     delta = np.full((len(g.nodes), len(events)), -1, dtype=np.int32)
-    for src, ev, dst, guards, actions, line in g.transitions:
+    for src, ev, dst, ga, line in g.transitions:
         si, ti = index[src], index[dst]
-        for j, pred in col_of[ev]:
-            if pred is not None and not pred(guards, actions):
-                continue
+        j0 = first[ev]
+        if ev in split:
+            n, by_key = split[ev]
+            cols = range(j0, j0 + n) if by_key is None else [j0 + k for k in by_key.get(ga, ())]
+        else:
+            cols = (j0,)
+        for j in cols:
             cur = delta[si, j]
             if cur >= 0 and cur != ti:
                 raise UnsupportedError(
@@ -992,7 +1016,7 @@ def _build(c: _ModuleCompiler, g: _Graph, order: dict[str, int], columns=None) -
 @dataclass
 class _Copy:
     event: Event
-    choice: tuple  # per guarded component: (guards, actions)
+    choice: tuple  # per guarded component: its guard/action block
     reads: dict  # variable -> value read
     writes: dict  # variable -> value written
 
@@ -1005,6 +1029,8 @@ class _EFACompiler:
         self.order = order
         self.vars = {v.name: v for v in c.variables}
         self.var_order = {v.name: i for i, v in enumerate(c.variables)}
+        self._analysis: dict = {}
+        self._blocks: dict[str, dict] = {}
 
     def err(self, reason, line, automaton=None, cls=ModelError):
         return cls(reason, file=self.c.path, line=line, element="Edge", automaton=automaton)
@@ -1013,7 +1039,7 @@ class _EFACompiler:
         graphs = self.c.graphs
         guarded: dict[str, list[_Graph]] = defaultdict(list)
         for g in graphs:
-            evs = {t[1] for t in g.transitions if t[3] or t[4]}
+            evs = {t[1] for t in g.transitions if t[3]}
             for e in evs:
                 guarded[e].append(g)
         copies: dict[str, list[_Copy]] = {}
@@ -1026,11 +1052,13 @@ class _EFACompiler:
                 if ev_name not in copies:
                     continue
                 cs = copies[ev_name]
+                by_key = None
                 if g in guarded[ev_name]:
                     k = guarded[ev_name].index(g)
-                    columns[ev_name] = [(cp.event, (lambda key: lambda gu, ac: (gu, ac) == key)(cp.choice[k])) for cp in cs]
-                else:
-                    columns[ev_name] = [(cp.event, None) for cp in cs]
+                    by_key = defaultdict(list)
+                    for pos, cp in enumerate(cs):
+                        by_key[cp.choice[k]].append(pos)
+                columns[ev_name] = ([cp.event for cp in cs], by_key)
             automata.append(_build(self.c, g, self.order, columns))
         for v in self.c.variables:
             automata.append(self.variable_automaton(v, copies))
@@ -1038,18 +1066,10 @@ class _EFACompiler:
 
     def split(self, event: Event, gs: list[_Graph]) -> list[_Copy]:
         """Copies of ``event``: one per choice of (guards, actions) in each guarded component and valuation read."""
-        choices = []
-        for g in gs:
-            keys = []
-            for t in g.transitions:
-                if t[1] == event.name and (t[3], t[4]) not in keys:
-                    keys.append((t[3], t[4]))
-            choices.append(keys)
+        choices = [self.blocks_of(g)[event.name] for g in gs]
         out: list[_Copy] = []
         for combo in itertools.product(*choices):
-            guards = [x for key in combo for x in key[0]]
-            actions = [(g.name, a) for g, key in zip(gs, combo) for a in key[1]]
-            out += self.valuations(event, combo, guards, actions, gs)
+            out += self.valuations(event, combo, gs)
         # names: e{reads,writes'}, numbered when equal; a single copy keeps the event's name
         if len(out) == 1:
             out[0].event = event
@@ -1064,60 +1084,114 @@ class _EFACompiler:
             cp.event = Event(label, event.kind, event.observable)
         return out
 
-    def valuations(self, event, combo, guards, actions, gs) -> list[_Copy]:
-        c = self.c
-        vars_ = self.vars
-        reads: set[str] = set()
+    def blocks_of(self, g: _Graph) -> dict[str, list[_GA]]:
+        """For each event of ``g``, its distinct guard/action blocks, in edge order; cached."""
+        out = self._blocks.get(g.name)
+        if out is None:
+            out = defaultdict(list)
+            seen = set()
+            for t in g.transitions:
+                if (t[1], t[3]) not in seen:
+                    seen.add((t[1], t[3]))
+                    out[t[1]].append(t[3])
+            self._blocks[g.name] = out
+        return out
+
+    def analyse(self, key: _GA, comp: str, event: Event):
+        """Guards (split at top-level ``&``) and assignments of one (guards, actions) choice; cached."""
+        cached = self._analysis.get((comp, key))
+        if cached is not None:
+            return cached
+        guards, actions = key.guards, key.actions
+        conj: list[tuple[frozenset, object, Expr]] = []  # (variables read, closure, expr)
         for gx in guards:
-            names = identifiers(gx)
-            self.check_names(names, gx, gs)
             if _has_prime(gx):
-                raise self.err(f"event '{event.name}': the next-state operator ' in a guard is not supported", gx.line, cls=UnsupportedError)
-            reads |= names
-        assigns: list[tuple[str, str, str, object, Expr]] = []  # (component, var, op, rhs closure, expr)
-        for comp, a in actions:
+                raise self.err(f"event '{event.name}': the next-state operator ' in a guard is not supported", gx.line, comp, UnsupportedError)
+            for part in _conjuncts(gx):
+                names = identifiers(part)
+                self.check_names(names, part, comp)
+                conj.append((frozenset(names), closure(part, self.c.scope), part))
+        assigns: list[tuple[frozenset, str, object, Expr]] = []  # (variables read, variable, closure, expr)
+        for a in actions:
             var = a.left.name
-            if var not in vars_:
+            if var not in self.vars:
                 raise self.err(f"action assigns '{var}', which is not a variable", a.line, comp)
             rhs = a.right
             if _has_prime(rhs):
                 raise self.err("the next-state operator ' in an action is not supported", a.line, comp, UnsupportedError)
             names = identifiers(rhs)
-            self.check_names(names, rhs, gs)
+            self.check_names(names, rhs, comp)
             if a.op == "=" and isinstance(rhs, Ident) and rhs.name == var:
                 continue  # x = x changes nothing
             if a.op != "=":
                 names = names | {var}
                 rhs = Binary({"+=": "+", "-=": "-", "&=": "&", "|=": "|"}[a.op], Ident(var, line=a.line, tag=a.tag), rhs, line=a.line, tag=a.tag)
+            if any(v == var for _, v, _, _ in assigns):
+                raise self.err(f"variable '{var}' is assigned twice on one edge", a.line, comp)
+            assigns.append((frozenset(names), var, closure(rhs, self.c.scope), a))
+        out = (conj, assigns)
+        self._analysis[(comp, key)] = out
+        return out
+
+    def valuations(self, event, combo, gs) -> list[_Copy]:
+        """The copies of ``event`` for one choice per guarded component: the satisfying valuations read."""
+        vars_ = self.vars
+        conj, assigns = [], []
+        for g, key in zip(gs, combo):
+            cj, asg = self.analyse(key, g.name, event)
+            conj += [(names, f, e, g.name) for names, f, e in cj]
+            assigns += [(names, var, f, a, g.name) for names, var, f, a in asg]
+        reads: set[str] = set()
+        for names, *_ in conj:
             reads |= names
-            assigns.append((comp, var, a.op, closure(rhs, c.scope), a))
-        read_list = sorted(reads, key=self.var_order.__getitem__)
-        guard_fns = [(closure(gx, c.scope), gx) for gx in guards]
-        out = []
-        for vals in itertools.product(*[vars_[x].values for x in read_list]):
-            val = dict(zip(read_list, vals))
-            ok = True
-            for f, gx in guard_fns:
-                if not truth(self.call(f, val, gx.line)):
-                    ok = False
-                    break
-            if not ok:
+        for names, *_ in assigns:
+            reads |= names
+        # Bind the variables most guards mention first, and test each conjunct
+        # as soon as its variables are bound (required for speed: profisafe's
+        # guards read up to ten variables).
+        weight = defaultdict(int)
+        for names, *_ in conj:
+            for x in names:
+                weight[x] += 1
+        order = sorted(reads, key=lambda x: (-weight[x], self.var_order[x]))
+        level = {x: k for k, x in enumerate(order)}
+        checks: list[list] = [[] for _ in order]
+        for names, f, e, comp in conj:
+            if not names:
+                if not truth(self.call(f, {}, e.line, comp)):
+                    return []
                 continue
-            writes: dict[str, object] = {}
-            for comp, var, op, f, a in assigns:
-                nv = self.call(f, val, a.line, comp)
-                if isinstance(nv, bool):
-                    nv = int(nv)
-                if nv not in vars_[var].values or (isinstance(nv, Atom) != isinstance(vars_[var].values[0], Atom)):
-                    ok = False  # out of range: the transition is disabled
-                    break
-                if var in writes and writes[var] != nv:
-                    ok = False  # two components assign different values
-                    break
-                writes[var] = nv
-            if ok:
+            checks[max(level[x] for x in names)].append((f, e, comp))
+        domains = [vars_[x].values for x in order]
+        out: list[_Copy] = []
+        val: dict[str, object] = {}
+        n = len(order)
+
+        def rec(k):
+            if k == n:
+                writes: dict[str, object] = {}
+                for _, var, f, a, comp in assigns:
+                    nv = self.call(f, val, a.line, comp)
+                    if isinstance(nv, bool):
+                        nv = int(nv)
+                    dom = vars_[var].values
+                    if isinstance(nv, Atom) != isinstance(dom[0], Atom) or nv not in dom:
+                        return  # out of range: the transition is disabled
+                    if var in writes and writes[var] != nv:
+                        return  # two components assign different values
+                    writes[var] = nv
+                reads_sorted = {x: val[x] for x in sorted(val, key=self.var_order.__getitem__)}
                 writes = dict(sorted(writes.items(), key=lambda kv: self.var_order[kv[0]]))
-                out.append(_Copy(event, combo, val, writes))
+                out.append(_Copy(event, combo, reads_sorted, writes))
+                return
+            x = order[k]
+            for v in domains[k]:
+                val[x] = v
+                if all(truth(self.call(f, val, e.line, comp)) for f, e, comp in checks[k]):
+                    rec(k + 1)
+            del val[x]
+
+        rec(0)
         return out
 
     def call(self, f, val, line, automaton=None):
@@ -1126,10 +1200,10 @@ class _EFACompiler:
         except ModelError as exc:
             raise exc.located(file=self.c.path, line=line, automaton=automaton) from None
 
-    def check_names(self, names, e, gs):
+    def check_names(self, names, e, comp):
         for n in names:
             if n not in self.vars:
-                raise self.err(f"unknown identifier '{n}' in a guard or action", e.line, gs[0].name if gs else None)
+                raise self.err(f"unknown identifier '{n}' in a guard or action", e.line, comp)
 
     def variable_automaton(self, v: _Variable, copies) -> Automaton:
         events: list[Event] = []
@@ -1156,6 +1230,13 @@ class _EFACompiler:
         marked = marks.pop(MARKING, np.ones(n, dtype=bool))
         states = tuple(str(x) for x in v.values)
         return Automaton(v.name, ComponentKind.PLANT, tuple(events), states, v.initial, delta, marked, marks)
+
+
+def _conjuncts(e: Expr) -> list[Expr]:
+    """The operands of a top-level chain of ``&`` (the expression itself otherwise)."""
+    if isinstance(e, Binary) and e.op == "&":
+        return _conjuncts(e.left) + _conjuncts(e.right)
+    return [e]
 
 
 def _has_prime(e: Expr) -> bool:
@@ -1209,7 +1290,7 @@ def compile_module(path: str, tree) -> Model:
     else:
         for g in c.graphs:
             if g.efa:
-                t = next(t for t in g.transitions if t[3] or t[4])
+                t = next(t for t in g.transitions if t[3])
                 raise ModelError(
                     f"edge with a guard/action block on event '{t[1]}', but the module declares no variables",
                     file=c.path, line=t[5], element="Edge", automaton=g.name,
