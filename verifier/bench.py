@@ -104,9 +104,9 @@ AUV_MODEL = _ROOT / "models" / "auv" / "auv.wmod"
 
 
 def _read(path):
-    from .wmod import read_wmod
+    from .io import read_model
 
-    return read_wmod(path)
+    return read_model(path)
 
 
 def _auv_plant_nonblocking(m):
@@ -259,9 +259,9 @@ def _faudes_buffer_check_result(n):
 def _waters_case(path):
     from .controllability import check_controllability
     from .nonblocking import check_nonblocking
-    from .wmod import read_wmod
+    from .io import read_model
 
-    m = read_wmod(path)
+    m = read_model(path)
     r = check_nonblocking(m.system)
     note = ""
     if m.specifications:

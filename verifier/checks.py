@@ -88,7 +88,7 @@ _MODEL_CACHE: dict[Path, tuple[float, Model]] = {}
 
 def load_model(path: Path) -> Model:
     """Read a model file (cached by path and modification time)."""
-    from .wmod import read_wmod as read_model  # TODO(io): switch to verifier.io.read_model
+    from .io import read_model
 
     path = Path(path)
     try:
