@@ -53,7 +53,8 @@ The transition relation (the reference; the SAT encoding should follow it)
     The plan is a :class:`PlanGraph`: the reference events of the plan
     (:func:`verifier.plan_events.reference_events`), then for every task ``t`` a
     *restart segment* (the switches from all-off to ``t``'s payload, ``st_x``,
-    ``end_x``) whose successor is the first event of task ``t+1``.
+    ``end_x``) whose successor is the event that follows ``t``'s ``end_x`` in the
+    reference sequence.
 
 Implementation: compiled tables and a vectorised BFS
     * :func:`build_closed_loop` explores plants || supervisors once (about
@@ -300,6 +301,11 @@ def build_plan(tasks: Sequence[PlanTask]) -> PlanGraph:
     for t in range(len(tasks)):
         first.append(next((i for i, k in enumerate(task) if k == t), n_main))
     nxt = list(range(1, n_main + 1))
+    # where the plan goes on after task t: the position after t's end event in the reference sequence
+    resume_at = []
+    for t in range(len(tasks)):
+        ends = [i for i in range(n_main) if task[i] == t and not ctrl[i]]
+        resume_at.append(ends[-1] + 1 if ends else n_main)
     restart = []
     for t, tk in enumerate(tasks):
         restart.append(len(events))
@@ -310,8 +316,8 @@ def build_plan(tasks: Sequence[PlanTask]) -> PlanGraph:
             ctrl.append(c)
             task.append(t)
             nxt.append(len(events))
-        # the segment's last event leads to the first event of the next task
-        nxt[-1] = first[t + 1] if t + 1 < len(tasks) else -1
+        # the segment's last event leads to what follows task t's end in the reference sequence
+        nxt[-1] = resume_at[t] if resume_at[t] < n_main else -1
     end = len(events)
     nxt = [end if (v < 0 or (i < n_main and v >= n_main)) else v for i, v in enumerate(nxt)]
     return PlanGraph(tuple(events), tuple(ctrl), tuple(task), tuple(nxt), tuple(restart), tuple(first),

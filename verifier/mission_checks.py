@@ -571,6 +571,7 @@ def run_mission_check(spec: CheckSpec, model: Model, ctx: Context) -> Outcome:
         return Outcome(spec, Result(Verdict.UNKNOWN, inc.states, inc.transitions, time.monotonic() - t0,
                                     reason=f"joint exploration stopped: {inc.reason}"))
     nominal = _nominal(spec, setup)
+    _all_failures(spec)  # validate the options even when the check passes
     runner = {"mission-reachable": _reachable, "mission-nonblocking": _nonblocking,
               "nominal-completion": _completion, "no-stall": _no_stall, "mission-invariant": _invariant}[spec.kind]
     out = runner(spec, setup, nominal)

@@ -425,14 +425,15 @@ def _mode(md, line, where: _Lines, source) -> Mode:
 
 
 def _validate(policy: Policy, source) -> None:
-    names = [m.name for m in policy.modes]
+    seen_names, seen_precs = {}, {}
     for m in policy.modes:
-        if names.count(m.name) > 1:
+        if m.name in seen_names:
             raise _err(f"duplicate mode name '{m.name}'", source, m.line)
-    precs = [m.precedence for m in policy.modes]
-    for m in policy.modes:
-        if precs.count(m.precedence) > 1:
-            raise _err(f"mode '{m.name}': precedence {m.precedence} is used twice (precedences must be distinct)", source, m.line)
+        seen_names[m.name] = m
+        if m.precedence in seen_precs:
+            raise _err(f"mode '{m.name}': precedence {m.precedence} is already the precedence of mode "
+                       f"'{seen_precs[m.precedence].name}' (precedences must be distinct)", source, m.line)
+        seen_precs[m.precedence] = m
     plan_modes = [m for m in policy.modes if m.follows_plan]
     if len(plan_modes) != 1:
         raise _err(f"exactly one mode must have follows_plan = true (found {len(plan_modes)})", source, None)

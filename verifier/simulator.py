@@ -310,10 +310,11 @@ class Simulator:
         t, j = cursor[1], cursor[2]
         if j + 1 < len(self.restart_events(t)):
             return ("restart", t, j + 1)
-        for i, ev in enumerate(self.main):
-            if ev[2] == t + 1:
-                return ("main", i)
-        return None
+        # after a restarted task, the plan goes on after that task's end event
+        last_end = max((i for i, ev in enumerate(self.main) if ev[2] == t and not ev[1]), default=None)
+        if last_end is None or last_end + 1 >= len(self.main):
+            return None
+        return ("main", last_end + 1)
 
     # -- states -----------------------------------------------------------------------
 

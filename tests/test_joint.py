@@ -1,0 +1,170 @@
+"""The joint transition system: hand-checked tiny systems, and the engine against the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from manager_models import (
+    FIX,
+    FIX_ABORT,
+    HEAD,
+    LOOP,
+    NOMINAL,
+    PAUSE,
+    fault_spec,
+    faults,
+    maneuver,
+    policy,
+    sensor,
+    simulator_counts,
+    tasks,
+)
+from verifier.automaton import Automaton, ComponentKind, Event, EventKind
+from verifier.errors import ModelError, PropertyError
+from verifier.joint import JointPredicate, build_closed_loop, build_plan, compile_manager, explore_joint
+from verifier.mission import Payload
+from verifier.resources import Limits
+from verifier.simulator import Simulator
+
+
+def _joint(text, plants, specs=(), n_tasks=1, payload=Payload()):
+    cl = build_closed_loop(plants, specs)
+    tk = tasks(n_tasks, payload)
+    mgr = compile_manager(policy(text), build_plan(tk), cl)
+    return cl, mgr, explore_joint(cl, mgr), tk
+
+
+def test_plan_graph_has_restart_segments():
+    pg = build_plan(tasks(2, Payload(bat=True)))
+    assert pg.events[:pg.n_main] == ("on_bat", "st_m", "end_m", "st_m", "end_m", "off_bat")
+    # restart of task 1: the sensor from all-off, the maneuver, then task 2's first event
+    r = pg.restart[1]
+    assert pg.events[r:r + 3] == ("on_bat", "st_m", "end_m")
+    assert pg.next[r + 2] == 5 and pg.events[5] == "off_bat"  # the trailing off is not skipped
+    assert pg.next[pg.n_main - 1] == pg.end
+    r0 = pg.restart[0]
+    assert pg.next[r0 + 2] == pg.first[1] == 3
+    assert pg.describe(r0)["segment"] == "restart" and pg.describe(pg.end)["segment"] == "end"
+
+
+def test_hand_counted_one_task_plan():
+    # (I, st_m) -st_m-> (R, end_m) -end_m-> goal;  (R, end_m) -er_m-> (E, end_m), stuck (rst_m is avoid)
+    cl, mgr, g, _ = _joint(HEAD, [maneuver()])
+    assert (g.n_states, g.n_transitions) == (4, 3)
+    names = [g.state_names(s) for s in range(g.n_states)]
+    assert names[0] == ("I", "normal", "1", "F1.1", "st_m", "none")
+    assert ("I", "normal", "1", "none", "none", "plan") in names
+    assert ("E", "normal", "1", "F1.1", "end_m", "none") in names
+    assert g.is_goal.sum() == 1
+    assert g.complete
+
+
+def test_goal_states_are_terminal_and_controllable_events_need_select():
+    cl, mgr, g, _ = _joint(HEAD, [maneuver()], n_tasks=2)
+    goal = np.flatnonzero(g.is_goal)
+    assert goal.size == 1 and not np.isin(g.src, goal).any()
+    # every manager edge is the plan's next event of its source
+    for k in np.flatnonzero(cl.controllable[g.ev]):
+        v = mgr.variables_of(int(g.state_m[g.src[k]]))
+        assert v["next"] == cl.event_names[g.ev[k]]
+
+
+@pytest.mark.parametrize("text", [HEAD, FIX, FIX_ABORT, PAUSE, LOOP])
+@pytest.mark.parametrize("n_tasks", [1, 2])
+def test_engine_matches_the_simulator(text, n_tasks):
+    plants = [maneuver(), faults(), sensor()]
+    cl, mgr, g, tk = _joint(text, plants, [fault_spec()], n_tasks)
+    sim = Simulator(plants, [fault_spec()], policy(text), tk, nominal=NOMINAL)
+    assert simulator_counts(sim) == (g.n_states, g.n_transitions)
+
+
+def test_resume_restarts_the_interrupted_task():
+    plants = [maneuver(), faults()]
+    cl, mgr, g, _ = _joint(FIX, plants, [fault_spec()], 2)
+    ev = cl.event_names
+    # st_m, f (mode fix, m still running), rst_f -> resume: restart of task 0 awaits st_m again
+    by = {}
+    for k in range(g.n_transitions):
+        by.setdefault(int(g.src[k]), {})[ev[g.ev[k]]] = int(g.dst[k])
+    s = by[0]["st_m"]
+    s = by[s]["f"]
+    assert mgr.variables_of(int(g.state_m[s]))["mode"] == "fix"
+    assert "end_m" in by[s]  # the running maneuver can still end
+    s = by[s]["rst_f"]
+    v = mgr.variables_of(int(g.state_m[s]))
+    assert (v["mode"], v["next"], v["task"]) == ("normal", "st_m", "0")
+    desc = mgr.describe(int(g.state_m[s]))
+    assert desc["plan"]["segment"] == "restart"
+
+
+def test_continue_returns_to_the_saved_position_after_a_when_only_stage():
+    plants = [maneuver(), faults()]
+    cl, mgr, g, _ = _joint(PAUSE, plants, [fault_spec()], 2)
+    ev = cl.event_names
+    by = {}
+    for k in range(g.n_transitions):
+        by.setdefault(int(g.src[k]), {})[ev[g.ev[k]]] = int(g.dst[k])
+    s = by[by[0]["st_m"]]["end_m"]  # task 2's st_m is next
+    s = by[s]["f"]
+    assert mgr.variables_of(int(g.state_m[s]))["mode"] == "pause"
+    s = by[s]["rst_f"]  # G_f == N: the stage ends at once, the plan continues at task 2
+    v = mgr.variables_of(int(g.state_m[s]))
+    assert (v["mode"], v["next"], v["task"]) == ("normal", "st_m", "1")
+    assert mgr.describe(int(g.state_m[s]))["plan"]["segment"] == "main"
+
+
+def test_supervisor_disabling_an_uncontrollable_event_is_refused():
+    bad = Automaton.from_transitions("E_bad", ComponentKind.SPEC, [Event("end_m", EventKind.UNCONTROLLABLE)], ["0"], "0", [])
+    with pytest.raises(ModelError, match="E_bad disables the uncontrollable event 'end_m'.*after: st_m"):
+        build_closed_loop([maneuver()], [bad])
+
+
+def test_joint_predicates_over_automata_and_manager_variables():
+    cl, mgr, g, _ = _joint(FIX, [maneuver(), faults()], [fault_spec()], 1)
+    m = JointPredicate("mode == fix and G_f == F", cl, mgr).mask(g)
+    assert m.any()
+    for s in np.flatnonzero(m):
+        names = dict(zip(g.component_names, g.state_names(s)))
+        assert names["manager.mode"] == "fix" and names["G_f"] == "F"
+    assert JointPredicate("goal == plan", cl, mgr).mask(g).sum() == g.is_goal.sum()
+    with pytest.raises(PropertyError, match="manager variable 'mode' has no value 'nowhere'"):
+        JointPredicate("mode == nowhere", cl, mgr)
+    with pytest.raises(PropertyError, match="unknown automaton or manager variable 'G_q'"):
+        JointPredicate("G_q == A", cl, mgr)
+    with pytest.raises(PropertyError, match="'G_f' has no state 'Z'"):
+        JointPredicate("G_f == Z", cl, mgr)
+
+
+def test_guards_split_closed_loop_states_into_classes():
+    text = FIX.replace('rules = [{ events = ["rst_f"], level = "select" }]',
+                       'rules = [{ events = ["rst_f"], level = "select", guard = "G_m == I" }]')
+    cl, mgr, g, _ = _joint(text, [maneuver(), faults()], [fault_spec()], 1)
+    assert len(mgr.atoms) == 1 and mgr.n_classes == 2
+    # rst_f is issued only when the maneuver is idle
+    k = np.flatnonzero(g.ev == cl.event_index("rst_f"))
+    assert k.size and all(g.state_names(int(s))[0] == "I" for s in g.src[k])
+
+
+def test_limits_stop_the_search():
+    cl = build_closed_loop([maneuver(), faults(), sensor()], [fault_spec()])
+    mgr = compile_manager(policy(LOOP), build_plan(tasks(2)), cl)
+    g = explore_joint(cl, mgr, limits=Limits(max_states=3))
+    assert not g.complete and "state limit" in g.stop_reason
+
+
+def test_the_auv_thesis_policy_compiles(auv):
+    from conftest import ROOT
+    from verifier.mission import read_mission
+    from verifier.plan_events import plan_tasks
+    from verifier.planner import plan
+    from verifier.policy import load_policy
+
+    cl = build_closed_loop(auv.plants, auv.specifications)
+    assert cl.n_states == 326_592 and cl.n_transitions == 4_356_936
+    m = read_mission(ROOT / "models" / "auv" / "missions" / "fig6_3.txt")
+    pg = build_plan(plan_tasks(m, plan(m).order))
+    mgr = compile_manager(load_policy(ROOT / "models" / "auv" / "manager-thesis.toml"), pg, cl)
+    # atoms: G_gps == On, G_f == N
+    assert len(mgr.atoms) == 2 and mgr.n_classes == 4
+    assert mgr.n_states == 121
