@@ -168,3 +168,32 @@ def test_the_auv_thesis_policy_compiles(auv):
     # atoms: G_gps == On, G_f == N
     assert len(mgr.atoms) == 2 and mgr.n_classes == 4
     assert mgr.n_states == 121
+
+
+@pytest.mark.parametrize("text", [FIX, FIX_ABORT, LOOP, HEAD])
+def test_a_guard_free_manager_is_an_automaton_of_the_product(text):
+    from verifier.explore import explore
+    from verifier.product import SyncProduct
+
+    plants = [maneuver(), faults(), sensor()]
+    cl, mgr, g, _ = _joint(text, plants, [fault_spec()], 2)
+    space = explore(SyncProduct(plants + [fault_spec(), mgr.as_automaton()]))
+    assert (space.n_states, space.n_transitions) == (g.n_states, g.n_transitions)
+
+
+def test_manager_relation_covers_every_table_entry():
+    text = FIX.replace('rules = [{ events = ["rst_f"], level = "select" }]',
+                       'rules = [{ events = ["rst_f"], level = "select", guard = "G_m == I" }]')
+    cl, mgr, g, _ = _joint(text, [maneuver(), faults()], [fault_spec()], 1)
+    rows = mgr.relation()
+    assert mgr.atom_text(0) == "G_m in {I}"
+    live = int((~mgr.is_goal).sum())
+    covered = {}
+    for m, e, classes, sel, m2 in rows:
+        covered.setdefault((m, e), set()).update(classes)
+    assert len(covered) == live * len(cl.events)
+    assert all(c == set(range(mgr.n_classes)) for c in covered.values())
+    from verifier.errors import UnsupportedError
+
+    with pytest.raises(UnsupportedError):
+        mgr.as_automaton()

@@ -77,6 +77,14 @@ Implementation: compiled tables and a vectorised BFS
       (source, target, event) for the backward and cycle analyses of
       :class:`JointGraph`.
 
+For symbolic engines (SAT)
+    :meth:`Manager.relation` lists the whole manager relation as rows ``(m,
+    event, guard classes, select, m')`` with the guard classes spelled out as
+    conjunctions of atoms (:meth:`Manager.atom_text`); a policy without guards
+    on automata is just one more automaton in the product
+    (:meth:`Manager.as_automaton`), so an engine for synchronous products
+    covers the joint system unchanged.
+
 Limitations
     The plan is fixed (no replanning inside the checked system).  The manager
     tables are built for every (manager state, event) pair, so very long plans
@@ -669,6 +677,63 @@ class Manager:
     @property
     def n_states(self) -> int:
         return len(self.states)
+
+    # -- export (for other engines) ------------------------------------------------------------
+
+    def atom_text(self, k: int) -> str:
+        """Atom ``k`` as a predicate: ``G_gps in {On}`` or ``marked(G_f)``."""
+        ci, vals = self.atoms[k]
+        a = self.cl.components[ci]
+        if vals is None:
+            return f"marked({a.name})"
+        return f"{a.name} in {{{', '.join(a.states[v] for v in sorted(vals))}}}"
+
+    def relation(self) -> list[tuple[int, str, tuple[int, ...], bool, int]]:
+        """The manager's whole transition relation, for symbolic engines.
+
+        Returns
+        -------
+        list of ``(m, event, classes, select, m2)``
+            For manager state ``m`` and event ``event``, on the guard classes
+            ``classes`` (each class is the conjunction of atom literals
+            ``class_bits[g]``; see :meth:`atom_text`): ``select`` says whether a
+            controllable event may be issued when the *source* closed-loop state
+            is in one of these classes, and ``m2`` is the manager state after the
+            event when the *target* closed-loop state is in one of them (two
+            rows per (m, event) when the two differ).  Goal states have no rows.
+        """
+        out = []
+        for m in range(self.n_states):
+            if self.is_goal[m]:
+                continue
+            for j, e in enumerate(self.event_names):
+                sel = self.select[m, j]
+                nxt = self.next[m, j]
+                keys = sorted(set(zip(sel.tolist(), nxt.tolist())))
+                for sv, tv in keys:
+                    cls = tuple(int(g) for g in np.flatnonzero((sel == sv) & (nxt == tv)))
+                    out.append((m, e, cls, bool(sv) if self.ctrl[j] else True, int(tv)))
+        return out
+
+    def as_automaton(self, name: str = "manager") -> Automaton:
+        """The manager as one automaton over every event, when its policy has no guard on automata.
+
+        Then the joint system is exactly the synchronous product of the plants,
+        the supervisors and this automaton (an uncontrollable event is always
+        defined, a controllable one only when at ``select``; goal states have no
+        transitions).  Raises :class:`~verifier.errors.UnsupportedError` when a
+        guard reads an automaton state (use :meth:`relation` then).
+        """
+        from .automaton import ComponentKind
+        from .errors import UnsupportedError
+
+        if self.n_classes != 1:
+            raise UnsupportedError(f"policy '{self.policy.name}' has guards on automaton states: "
+                                   "the manager is not an automaton on its own")
+        delta = np.where(self.select[:, :, 0] | ~self.ctrl[None, :], self.next[:, :, 0], -1).astype(np.int32)
+        delta[self.is_goal] = -1
+        names = tuple("|".join(str(x) for x in st) for st in self.states)
+        return Automaton(name, ComponentKind.SUPERVISOR, self.cl.events, names, 0, delta, self.is_goal.copy())
 
     def describe(self, m: int) -> dict:
         """Manager state ``m`` as a dict: mode, stage, plan position, task, goal."""
