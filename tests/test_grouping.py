@@ -1,7 +1,11 @@
 """Pre-composition (verifier.grouping) is exact: grouped and plain searches agree."""
 
+import functools
+from unittest import mock
+
 from hypothesis import given, settings
 
+from verifier import nonblocking as nb_mod
 from verifier.grouping import group_components, grouped_product
 from verifier.nonblocking import check_nonblocking
 from verifier.trace import check_counterexample
@@ -14,15 +18,16 @@ from strategies import models
 def test_grouped_nonblocking_equals_plain(m):
     comps = m.components
     plain = check_nonblocking(comps, grouping=False)
-    grouped = check_nonblocking(comps, grouping=True)
+    # merge as far as it pays (the default target, the dense index size, is never exceeded here)
+    with mock.patch.object(nb_mod, "grouped_product", functools.partial(grouped_product, target_space=1)):
+        grouped = check_nonblocking(comps, grouping=True)
     assert (grouped.verdict, grouped.states, grouped.transitions) == (plain.verdict, plain.states, plain.transitions)
     assert grouped.details.get("blocking_states") == plain.details.get("blocking_states")
     if plain.counterexample is not None:
         cg, cp = grouped.counterexample, plain.counterexample
         assert len(cg.trace) == len(cp.trace)
         assert cg.trace.components == tuple(a.name for a in comps)
-        assert check_counterexample(cg, comps).ok
-        assert cg.kind == cp.kind
+        assert check_counterexample(cg, comps).ok  # (the kinds may differ: BFS orders differ)
 
 
 @given(models(plants=(2, 4), specs=(1, 3)))
