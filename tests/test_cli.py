@@ -136,3 +136,35 @@ def test_expect_mismatch_fails_the_check(tmp_path, factory):
     r = run("check", p)
     assert r.exit_code == 1
     assert "expected 3 states, found 2" in r.output
+
+
+@pytest.mark.parametrize("engine", ["sat", "auto"])
+def test_engines_agree_on_the_uncontrollable_factory(factory, engine):
+    r = run("controllable", factory, "--engine", engine, "--json")
+    assert r.exit_code == 1, r.output
+    d = json.loads(r.output)
+    assert d["engine"] == ("sat" if engine == "sat" else "explicit")
+    cex = d["counterexample"]
+    assert cex["events"] == ["start"] and cex["event"] == "done" and cex["replayed"] is True
+
+
+def test_sat_proof_writes_a_certificate_that_verifies(tmp_path):
+    start = Event("start")
+    g = Automaton.from_transitions("G", ComponentKind.PLANT, [start], ["0", "1"], "0", [("0", "start", "1"), ("1", "start", "0")])
+    e = Automaton.from_transitions("E", ComponentKind.SPEC, [start], ["0", "1"], "0", [("0", "start", "1"), ("1", "start", "0")])
+    path = tmp_path / "ok.wmod"
+    write_wmod(Model.from_components("ok", [g, e]), path)
+    certs = tmp_path / "certs"
+    r = run("controllable", path, "--engine", "sat", "--certificate-dir", certs, "--json")
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["engine"] == "sat" and d["certificate"]
+    v = run("certificate", "verify", d["certificate"])
+    assert v.exit_code == 0, v.output
+
+
+def test_sat_engine_refuses_kinds_it_does_not_handle(tmp_path, factory):
+    p = write_props(tmp_path, 'model = "f.wmod"\n[[check]]\nname = "lm"\nkind = "local-modular"\nengine = "sat"\n')
+    r = run("check", p, "--json")
+    assert r.exit_code == 2
+    assert "sat engine does not handle 'local-modular'" in json.loads(r.output)["checks"][0]["error"]

@@ -30,9 +30,15 @@ __all__ = ["Outcome", "Context", "run_check", "RUNNERS", "load_model"]
 
 @dataclass(frozen=True)
 class Context:
+    """How to run the checks: limits, progress, engine choice (``None``: each check's own)."""
+
     limits: Limits = field(default_factory=Limits)
     progress: Callable[[Progress], None] | None = None
     stop_early: bool = False
+    engine: str | None = None
+    depth: int = 50
+    timeout: float | None = None
+    certificate_dir: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +85,9 @@ class Outcome:
             d["error"] = self.error
         if r and r.details:
             d["details"] = r.details
+            for key in ("engine", "method", "depth", "certificate"):
+                if key in r.details:
+                    d[key] = r.details[key]
         d.update(self.extra)
         return d
 
@@ -133,11 +142,56 @@ def _plants_specs(spec: CheckSpec, model: Model):
     return tuple(plants), tuple(specs)
 
 
+ENGINES = ("explicit", "sat", "auto")
+
+
+def _engine(spec: CheckSpec, ctx: Context) -> str:
+    return ctx.engine or spec.options.get("engine", "explicit")
+
+
+def _with_engine(spec, ctx, kind: str, explicit: Callable[[], Result], plants, specs=(), predicate=None) -> Result:
+    """Run a safety check with the chosen engine.
+
+    ``explicit``: breadth-first search.  ``sat``: the SAT engine
+    (:func:`verifier.sat_engine.check_sat`: BMC for counterexamples, k-induction
+    or IC3 for proofs, with a certificate when ``certificate_dir`` is set).
+    ``auto``: the explicit search within the limits, and the SAT engine when a
+    limit leaves it undecided.
+    """
+    engine = _engine(spec, ctx)
+    if engine == "explicit":
+        r = explicit()
+        return replace(r, details={"engine": "explicit", "method": "bfs", **r.details})
+    if engine == "auto":
+        r = explicit()
+        if r.verdict is not Verdict.UNKNOWN:
+            return replace(r, details={"engine": "explicit", "method": "bfs", **r.details})
+    from .sat_engine import check_sat
+
+    cert = None
+    if ctx.certificate_dir is not None:
+        Path(ctx.certificate_dir).mkdir(parents=True, exist_ok=True)
+        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in spec.name)
+        cert = Path(ctx.certificate_dir) / f"{safe}.cert.json"
+    return check_sat(
+        kind,
+        plants,
+        specs,
+        predicate=predicate,
+        depth=ctx.depth,
+        timeout=ctx.timeout,
+        certificate_path=cert,
+        model_file=spec.model,
+    )
+
+
 def _run_nonblocking(spec, model, ctx):
     from .nonblocking import check_nonblocking
 
     comps = model.select(spec.patterns("components"))
-    r = check_nonblocking(comps, limits=_limits(spec, ctx), progress=ctx.progress)
+    r = _with_engine(
+        spec, ctx, "nonblocking", lambda: check_nonblocking(comps, limits=_limits(spec, ctx), progress=ctx.progress), comps
+    )
     return _confirm(spec, r, comps)
 
 
@@ -145,7 +199,15 @@ def _run_controllable(spec, model, ctx):
     from .controllability import check_controllability
 
     plants, specs = _plants_specs(spec, model)
-    r = check_controllability(plants, specs, stop_early=spec.stop_early or ctx.stop_early, limits=_limits(spec, ctx), progress=ctx.progress)
+    stop = spec.stop_early or ctx.stop_early
+    r = _with_engine(
+        spec,
+        ctx,
+        "controllable",
+        lambda: check_controllability(plants, specs, stop_early=stop, limits=_limits(spec, ctx), progress=ctx.progress),
+        plants,
+        specs,
+    )
     return _confirm(spec, r, plants + specs)
 
 
@@ -155,7 +217,15 @@ def _run_invariant(spec, model, ctx):
 
     comps = model.select(spec.patterns("components"))
     pred = bind(spec.options["predicate"], comps)
-    r = check_invariant(comps, pred, stop_early=spec.stop_early or ctx.stop_early, limits=_limits(spec, ctx), progress=ctx.progress)
+    stop = spec.stop_early or ctx.stop_early
+    r = _with_engine(
+        spec,
+        ctx,
+        "invariant",
+        lambda: check_invariant(comps, pred, stop_early=stop, limits=_limits(spec, ctx), progress=ctx.progress),
+        comps,
+        predicate=spec.options["predicate"],
+    )
     return _confirm(spec, r, comps, predicate=pred)
 
 
@@ -244,6 +314,8 @@ def _run_supervisor_equivalence(spec, model, ctx):
     return _confirm(spec, res, comps)
 
 
+SAT_KINDS = {"nonblocking", "controllable", "invariant"}
+
 RUNNERS: dict[str, Callable[[CheckSpec, Model, Context], Outcome]] = {
     "nonblocking": _run_nonblocking,
     "controllable": _run_controllable,
@@ -274,6 +346,13 @@ def run_check(spec: CheckSpec, ctx: Context | None = None, model: Model | None =
     ctx = ctx or Context()
     try:
         model = model or load_model(spec.model)
+        engine = _engine(spec, ctx)
+        if engine not in ENGINES:
+            return Outcome(spec, None, error=f"unknown engine '{engine}' (known: {', '.join(ENGINES)})")
+        if engine != "explicit" and spec.kind not in SAT_KINDS:
+            if engine == "sat":
+                return Outcome(spec, None, error=f"the sat engine does not handle '{spec.kind}' checks (only: {', '.join(sorted(SAT_KINDS))})")
+            ctx = replace(ctx, engine="explicit")  # auto: the explicit engine decides these kinds
         out = RUNNERS[spec.kind](spec, model, ctx)
     except VerifierError as exc:
         return Outcome(spec, None, error=str(exc))

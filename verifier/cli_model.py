@@ -94,6 +94,25 @@ def _common_limits(f):
     return f
 
 
+def _engine_opts(f):
+    f = click.option("--engine", type=click.Choice(["explicit", "sat", "auto"]), default=None, help="Engine (default: each check's own, else explicit). auto: explicit within the limits, then SAT.")(f)
+    f = click.option("--depth", type=click.IntRange(min=0), default=50, show_default=True, help="SAT engine: BMC bound / largest k / IC3 frames.")(f)
+    f = click.option("--certificate-dir", type=click.Path(file_okay=False, path_type=Path), default=None, help="SAT engine: write proof certificates here.")(f)
+    return f
+
+
+def _context(limit_states, timeout, prog, stop_early=False, engine=None, depth=50, certificate_dir=None) -> Context:
+    return Context(
+        limits=_limits(limit_states, timeout),
+        progress=prog,
+        stop_early=stop_early,
+        engine=engine,
+        depth=depth,
+        timeout=timeout,
+        certificate_dir=certificate_dir,
+    )
+
+
 JSON_OPT = click.option(
     "--json",
     "json_out",
@@ -115,7 +134,8 @@ JSON_OPT = click.option(
 @click.option("--markdown", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a Markdown summary (e.g. $GITHUB_STEP_SUMMARY).")
 @click.option("--html", "html_dir", type=click.Path(file_okay=False, path_type=Path), default=None, help="Also write a self-contained HTML report, DIR/index.html.")
 @_common_limits
-def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, html_dir, limit_states, timeout, quiet, states_mode):
+@_engine_opts
+def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, html_dir, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
     """Run the checks of a property file (TOML) and report one row per check.
 
     Exit 0 if every check holds, 1 if one fails, 2 on bad input or internal
@@ -130,7 +150,7 @@ def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, ht
     outcomes = []
     t0 = time.monotonic()
     for spec in checks:
-        ctx = Context(limits=_limits(limit_states, timeout), progress=prog, stop_early=stop_early)
+        ctx = _context(limit_states, timeout, prog, stop_early, engine, depth, certificate_dir)
         out = run_check(spec, ctx)
         prog.clear()
         outcomes.append(out)
@@ -156,10 +176,10 @@ def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, ht
     sys.exit(code)
 
 
-def _single(kind: str, model_path: Path, options: dict, json_out, limit_states, timeout, quiet, states_mode, stop_early=False):
+def _single(kind: str, model_path: Path, options: dict, json_out, limit_states, timeout, quiet, states_mode, stop_early=False, engine=None, depth=50, certificate_dir=None):
     spec = CheckSpec(f"{model_path.stem}:{kind}", kind, model_path.resolve(), options, stop_early=stop_early)
     prog = _progress(quiet, json_out == "-")
-    out: Outcome = run_check(spec, Context(limits=_limits(limit_states, timeout), progress=prog))
+    out: Outcome = run_check(spec, _context(limit_states, timeout, prog, stop_early, engine, depth, certificate_dir))
     prog.clear()
     if json_out is not None:
         _emit_json(out.to_json(states=states_mode), json_out)
@@ -173,10 +193,11 @@ def _single(kind: str, model_path: Path, options: dict, json_out, limit_states, 
 @click.option("--components", "-c", multiple=True, help="Component names or globs (default: all but property automata).")
 @JSON_OPT
 @_common_limits
-def nonblocking_cmd(model, components, json_out, limit_states, timeout, quiet, states_mode):
+@_engine_opts
+def nonblocking_cmd(model, components, json_out, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
     """Is the product of the model's components nonblocking?"""
     opts = {"components": list(components)} if components else {}
-    _single("nonblocking", model, opts, json_out, limit_states, timeout, quiet, states_mode)
+    _single("nonblocking", model, opts, json_out, limit_states, timeout, quiet, states_mode, False, engine, depth, certificate_dir)
 
 
 @main.command("controllable")
@@ -186,14 +207,15 @@ def nonblocking_cmd(model, components, json_out, limit_states, timeout, quiet, s
 @click.option("--stop-early", is_flag=True, help="Stop at the first counterexample (state counts partial).")
 @JSON_OPT
 @_common_limits
-def controllable_cmd(model, plants, specs, stop_early, json_out, limit_states, timeout, quiet, states_mode):
+@_engine_opts
+def controllable_cmd(model, plants, specs, stop_early, json_out, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
     """Are the model's specifications controllable with respect to its plants?"""
     opts = {}
     if plants:
         opts["plants"] = list(plants)
     if specs:
         opts["specs"] = list(specs)
-    _single("controllable", model, opts, json_out, limit_states, timeout, quiet, states_mode, stop_early)
+    _single("controllable", model, opts, json_out, limit_states, timeout, quiet, states_mode, stop_early, engine, depth, certificate_dir)
 
 
 @main.command("stats")
