@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from verifier.automaton import ComponentKind, EventKind
+from verifier.controllability import check_controllability
 from verifier.errors import ModelError, UnsupportedError
 from verifier.nonblocking import check_nonblocking
 from verifier.wmod import read_wmod, wmod_bytes
@@ -307,44 +308,80 @@ def test_instance_errors(tmp_path):
 
 # -- extended finite automata ---------------------------------------------------------------------
 
+def bexp(op, a, b) -> str:
+    return f'<BinaryExpression Operator="{op}">{a}{b}</BinaryExpression>'
+
+
+def variable(name, hi, init, marking=None) -> str:
+    mk = f"<VariableMarking>{si(':accepting')}{marking}</VariableMarking>" if marking else ""
+    return (
+        f'<VariableComponent Name="{name}"><VariableRange>{rng(0, ic(hi))}</VariableRange>'
+        f"<VariableInitial>{bexp('==', si(name), ic(init))}</VariableInitial>{mk}</VariableComponent>"
+    )
+
+
 EFA = (
-    events(decl("inc"), decl("reset", "UNCONTROLLABLE"), decl("tick"))
+    events(decl("inc"), decl("reset", "UNCONTROLLABLE"), decl("tick"), decl("copy", "UNCONTROLLABLE"))
     + "<ComponentList>"
     + comp(
         "PLANT",
         "ctrl",
         [node("run", True, [":accepting"])],
         [
-            edge("run", "run", si("inc"), guard=f'<BinaryExpression Operator="&lt;">{si("x")}{ic(2)}</BinaryExpression>',
-                 actions=f'<BinaryExpression Operator="+=">{si("x")}{ic(1)}</BinaryExpression>'),
-            edge("run", "run", si("reset"), actions=f'<BinaryExpression Operator="=">{si("x")}{ic(0)}</BinaryExpression>'),
+            edge("run", "run", si("inc"), guard=bexp("&lt;", si("x"), ic(2)), actions=bexp("+=", si("x"), ic(1))),
+            edge("run", "run", si("reset"), actions=bexp("=", si("x"), ic(0))),
+            edge("run", "run", si("copy"), actions=bexp("=", si("y"), bexp("%", si("x"), ic(2)))),
         ],
     )
     + comp("SPEC", "obs", [node("a", True, [":accepting"]), node("b")], [edge("a", "b", si("tick")), edge("b", "a", si("inc"))])
-    + '<VariableComponent Name="x"><VariableRange>' + rng(0, ic(3)) + "</VariableRange>"
-    + f'<VariableInitial><BinaryExpression Operator="==">{si("x")}{ic(0)}</BinaryExpression></VariableInitial>'
-    + f'<VariableMarking>{si(":accepting")}<BinaryExpression Operator="==">{si("x")}{ic(0)}</BinaryExpression></VariableMarking>'
-    + "</VariableComponent></ComponentList>"
+    + variable("x", 3, 0, bexp("==", si("x"), ic(0)))
+    + variable("y", 1, 0)
+    + "</ComponentList>"
 )
 
 
 def test_efa_variables_compile_to_plant_automata_and_split_events():
     m = compile_text(EFA)
-    x = m["x"]
+    x, y = m["x"], m["y"]
     assert x.kind is ComponentKind.PLANT and x.states == ("0", "1", "2", "3") and x.initial == 0
-    assert list(x.marked) == [True, False, False, False]
-    assert set(x.event_names) == {"inc{x=0,x'=1}", "inc{x=1,x'=2}", "reset"}
-    # split copies of inc go to both location automata; reset has one copy and keeps its name
-    assert set(m["obs"].event_names) == {"tick", "inc{x=0,x'=1}", "inc{x=1,x'=2}"}
-    assert m.events["inc{x=1,x'=2}"].kind is EventKind.CONTROLLABLE
+    assert list(x.marked) == [True, False, False, False] and y.marked.all()
+    # inc and reset touch x alone: one copy each, which keeps the event's name
+    # (as in Waters); x moves along the update relation.
+    assert ("0", "inc", "1") in x.transition_list() and ("1", "inc", "2") in x.transition_list()
+    assert x.step(2, "inc") is None and x.step(3, "reset") == 0
+    # copy reads x to compute y: one copy per value of x, merged where the
+    # effect is the same (Waters compiles the same two: copy.{!(x%2)}, copy.{x%2})
+    copies = ["copy{x={0,2},y'=0}", "copy{x={1,3},y'=1}"]
+    assert [n for n in m.events if n.startswith("copy")] == copies
+    assert m.events[copies[1]].kind is EventKind.UNCONTROLLABLE
+    assert set(m["ctrl"].event_names) == {"inc", "reset", *copies}
+    assert set(m["obs"].event_names) == {"tick", "inc"}
+    assert set(y.event_names) == set(copies) and y.step(0, copies[1]) == 1 and x.step(3, copies[1]) == 3
+
+
+def test_efa_figures_match_waters():
+    # Waters 2019 (Monolithic StateCounter, ConflictChecker, ControllabilityChecker)
+    # on this module: 12 states, nonblocking, controllable.
+    m = compile_text(EFA)
     r = check_nonblocking(m.system)
-    # (ctrl, obs, x): x counts inc up to 2; tick/inc alternate in obs
-    assert r.states == 6 and r.verdict.value == "pass"
+    c = check_controllability(m.plants, m.specifications)
+    assert (r.states, r.verdict.value, c.verdict.value) == (12, "pass", "pass")
+
+
+def test_guards_of_properties_observe_without_restricting_the_system():
+    watch = comp("PROPERTY", "watch", [node("w", True)], [edge("w", "w", si("tick"), guard=bexp("==", si("x"), ic(0)))])
+    m = compile_text(EFA.replace("</ComponentList>", watch + "</ComponentList>"))
+    ticks = [n for n in m.events if n.startswith("tick")]
+    assert ticks == ["tick{x=0}", "tick{x={1,2,3}}"]  # refined by the variable the property tests
+    assert m["watch"].event_names == tuple(ticks) and m["watch"].step(0, "tick{x=0}") == 0
+    assert m["watch"].step(0, "tick{x={1,2,3}}") is None
+    assert check_nonblocking(m.system).states == 12  # the system is unchanged
 
 
 def test_efa_guard_with_unknown_variable_names_the_line():
-    bad = EFA.replace(f'{si("x")}{ic(2)}</BinaryExpression>', f'{si("y")}{ic(2)}</BinaryExpression>', 1)
-    with pytest.raises(ModelError, match="unknown identifier 'y'") as exc:
+    bad = EFA.replace(f'{si("x")}{ic(2)}</BinaryExpression>', f'{si("z")}{ic(2)}</BinaryExpression>', 1)
+    assert bad != EFA
+    with pytest.raises(ModelError, match="unknown identifier 'z'") as exc:
         compile_text(bad)
     assert exc.value.line is not None
 

@@ -1017,8 +1017,25 @@ def _build(c: _ModuleCompiler, g: _Graph, order: dict[str, int], columns=None) -
 class _Copy:
     event: Event
     choice: tuple  # per guarded component: its guard/action block
-    reads: dict  # variable -> value read
-    writes: dict  # variable -> value written
+    reads: dict  # enumerated variable -> value read (a frozenset once merged)
+    writes: dict  # enumerated variable -> value written
+    rel: dict  # local variable -> {old value: new value}
+    observed: dict = field(default_factory=dict)  # property -> its blocks whose guards hold
+
+    def label(self, vars_: dict) -> str:
+        """``e{x=1,y'=0,z={2,3},w'={0->1,1->1}}``: values read, written, allowed, updated."""
+        parts = [f"{x}={_show(v)}" for x, v in self.reads.items()] + [f"{x}'={v}" for x, v in self.writes.items()]
+        for x, pairs in self.rel.items():
+            if len(pairs) < len(vars_[x].values):
+                parts.append(f"{x}={{{','.join(str(o) for o in pairs)}}}")
+            news = set(pairs.values())
+            if all(o == nv for o, nv in pairs.items()):
+                continue
+            if len(news) == 1:
+                parts.append(f"{x}'={next(iter(news))}")
+            else:
+                parts.append(f"{x}'={{{','.join(f'{o}->{nv}' for o, nv in pairs.items())}}}")
+        return f"{self.event.name}{{{','.join(parts)}}}"
 
 
 class _EFACompiler:
@@ -1037,14 +1054,14 @@ class _EFACompiler:
 
     def compile(self) -> list[Automaton]:
         graphs = self.c.graphs
-        guarded: dict[str, list[_Graph]] = defaultdict(list)
+        guarded: dict[str, list[_Graph]] = defaultdict(list)  # event -> system components guarding it
+        observed: dict[str, list[_Graph]] = defaultdict(list)  # event -> properties guarding it
         for g in graphs:
-            evs = {t[1] for t in g.transitions if t[3]}
-            for e in evs:
-                guarded[e].append(g)
+            for e in {t[1] for t in g.transitions if t[3]}:
+                (observed if g.kind is ComponentKind.PROPERTY else guarded)[e].append(g)
         copies: dict[str, list[_Copy]] = {}
-        for ev_name, gs in guarded.items():
-            copies[ev_name] = self.split(self.c.events[ev_name], gs)
+        for ev_name in sorted(set(guarded) | set(observed), key=self.order.__getitem__):
+            copies[ev_name] = self.split(self.c.events[ev_name], guarded[ev_name], observed[ev_name])
         automata = []
         for g in graphs:
             columns = {}
@@ -1058,26 +1075,46 @@ class _EFACompiler:
                     by_key = defaultdict(list)
                     for pos, cp in enumerate(cs):
                         by_key[cp.choice[k]].append(pos)
+                elif g in observed[ev_name]:
+                    by_key = defaultdict(list)
+                    for pos, cp in enumerate(cs):
+                        for block in cp.observed[g.name]:
+                            by_key[block].append(pos)
                 columns[ev_name] = ([cp.event for cp in cs], by_key)
             automata.append(_build(self.c, g, self.order, columns))
         for v in self.c.variables:
             automata.append(self.variable_automaton(v, copies))
         return automata, copies
 
-    def split(self, event: Event, gs: list[_Graph]) -> list[_Copy]:
-        """Copies of ``event``: one per choice of (guards, actions) in each guarded component and valuation read."""
+    def split(self, event: Event, gs: list[_Graph], props: list[_Graph]) -> list[_Copy]:
+        """Copies of ``event``: one per choice of guard/action block in each guarded component and values read.
+
+        Property components (``props``) do not choose: they observe.  Their
+        guards must not restrict the system (Waters leaves properties out of
+        conflict and controllability checks), so they only refine the copies:
+        the variables they test are enumerated, and each copy records which of
+        each property's blocks hold there (``_Copy.observed``).
+        """
         choices = [self.blocks_of(g)[event.name] for g in gs]
+        observers = []
+        for g in props:
+            blocks = []
+            for block in self.blocks_of(g)[event.name]:
+                conj, assigns = self.analyse(block, g.name, event)
+                if assigns:
+                    raise self.err(f"property component assigns variables on event '{event.name}'; properties only observe", assigns[0][3].line, g.name, UnsupportedError)
+                blocks.append((block, conj))
+            observers.append((g.name, blocks))
         out: list[_Copy] = []
         for combo in itertools.product(*choices):
-            out += self.valuations(event, combo, gs)
+            out += _merge(self.valuations(event, combo, gs, observers))
         # names: e{reads,writes'}, numbered when equal; a single copy keeps the event's name
         if len(out) == 1:
             out[0].event = event
             return out
         seen: dict[str, int] = defaultdict(int)
         for cp in out:
-            parts = [f"{x}={v}" for x, v in cp.reads.items()] + [f"{x}'={v}" for x, v in cp.writes.items()]
-            label = f"{event.name}{{{','.join(parts)}}}"
+            label = cp.label(self.vars)
             seen[label] += 1
             if seen[label] > 1:
                 label += f"#{seen[label]}"
@@ -1133,27 +1170,61 @@ class _EFACompiler:
         self._analysis[(comp, key)] = out
         return out
 
-    def valuations(self, event, combo, gs) -> list[_Copy]:
-        """The copies of ``event`` for one choice per guarded component: the satisfying valuations read."""
+    def valuations(self, event, combo, gs, observers=()) -> list[_Copy]:
+        """The copies of ``event`` for one choice of guard/action block per guarded component.
+
+        Variables are split in two (required for size: profisafe's blocks touch
+        up to a dozen variables, and enumerating all their values would make
+        thousands of copies):
+
+        * *enumerated* variables, those a guard relates to another variable or
+          a right-hand side reads to compute *another* variable: one copy per
+          combination of their values passing the guards;
+        * *local* variables, those only tested alone (``x >= 2``) or updated
+          from themselves and enumerated ones (``x |= y == 1``): the copy
+          carries their transition relation (old value -> new value), as
+          Waters' compiler does with its update constraints.
+        """
         vars_ = self.vars
-        conj, assigns = [], []
+        conj, assigned = [], defaultdict(list)
         for g, key in zip(gs, combo):
             cj, asg = self.analyse(key, g.name, event)
             conj += [(names, f, e, g.name) for names, f, e in cj]
-            assigns += [(names, var, f, a, g.name) for names, var, f, a in asg]
-        reads: set[str] = set()
+            for names, var, f, a in asg:
+                assigned[var].append((names, f, a, g.name))
+        enum: set[str] = set()
+        touched: set[str] = set(assigned)
         for names, *_ in conj:
-            reads |= names
-        for names, *_ in assigns:
-            reads |= names
-        # Bind the variables most guards mention first, and test each conjunct
-        # as soon as its variables are bound (required for speed: profisafe's
-        # guards read up to ten variables).
+            touched |= names
+            if len(names) > 1:
+                enum |= names
+        for var, lst in assigned.items():
+            if len(lst) > 1:
+                enum.add(var)  # two components assign it: their values must agree
+            for names, *_ in lst:
+                touched |= names
+                enum |= names - {var}
+        for _, blocks in observers:
+            for _, cj in blocks:
+                for names, *_ in cj:
+                    enum |= names
+                    touched |= names
+        local = touched - enum
+        allowed: dict[str, tuple] = {}
+        for x in local:
+            tests = [(f, e, comp) for names, f, e, comp in conj if names == {x}]
+            ok = tuple(v for v in vars_[x].values if all(truth(self.call(f, {x: v}, e.line, comp)) for f, e, comp in tests))
+            if not ok:
+                return []
+            allowed[x] = ok
+        conj = [c for c in conj if not (c[0] and c[0] <= local)]
+        # Bind the enumerated variables most guards mention first, and test each
+        # conjunct as soon as its variables are bound.
         weight = defaultdict(int)
         for names, *_ in conj:
             for x in names:
                 weight[x] += 1
-        order = sorted(reads, key=lambda x: (-weight[x], self.var_order[x]))
+        order = sorted(enum, key=lambda x: (-weight[x], self.var_order[x]))
         level = {x: k for k, x in enumerate(order)}
         checks: list[list] = [[] for _ in order]
         for names, f, e, comp in conj:
@@ -1163,26 +1234,50 @@ class _EFACompiler:
                 continue
             checks[max(level[x] for x in names)].append((f, e, comp))
         domains = [vars_[x].values for x in order]
+        local_order = sorted(local, key=self.var_order.__getitem__)
         out: list[_Copy] = []
         val: dict[str, object] = {}
         n = len(order)
 
-        def rec(k):
-            if k == n:
-                writes: dict[str, object] = {}
-                for _, var, f, a, comp in assigns:
-                    nv = self.call(f, val, a.line, comp)
-                    if isinstance(nv, bool):
-                        nv = int(nv)
-                    dom = vars_[var].values
-                    if isinstance(nv, Atom) != isinstance(dom[0], Atom) or nv not in dom:
+        def in_range(var, nv):
+            dom = vars_[var].values
+            return not (isinstance(nv, Atom) != isinstance(dom[0], Atom) or nv not in dom)
+
+        def leaf():
+            writes: dict[str, object] = {}
+            for var in order:
+                for _, f, a, comp in assigned.get(var, ()):
+                    nv = _plain(self.call(f, val, a.line, comp))
+                    if not in_range(var, nv):
                         return  # out of range: the transition is disabled
                     if var in writes and writes[var] != nv:
                         return  # two components assign different values
                     writes[var] = nv
-                reads_sorted = {x: val[x] for x in sorted(val, key=self.var_order.__getitem__)}
-                writes = dict(sorted(writes.items(), key=lambda kv: self.var_order[kv[0]]))
-                out.append(_Copy(event, combo, reads_sorted, writes))
+            rel: dict[str, dict] = {}
+            for x in local_order:
+                if x in assigned:
+                    _, f, a, comp = assigned[x][0]
+                    pairs = {}
+                    for old in allowed[x]:
+                        nv = _plain(self.call(f, {**val, x: old}, a.line, comp))
+                        if in_range(x, nv):
+                            pairs[old] = nv
+                    if not pairs:
+                        return
+                else:
+                    pairs = {old: old for old in allowed[x]}
+                rel[x] = pairs
+            reads = {x: val[x] for x in sorted(val, key=self.var_order.__getitem__)}
+            writes = dict(sorted(writes.items(), key=lambda kv: self.var_order[kv[0]]))
+            seen = {
+                name: frozenset(b for b, cj in blocks if all(truth(self.call(f, val, e.line, name)) for _, f, e in cj))
+                for name, blocks in observers
+            }
+            out.append(_Copy(event, combo, reads, writes, rel, seen))
+
+        def rec(k):
+            if k == n:
+                leaf()
                 return
             x = order[k]
             for v in domains[k]:
@@ -1212,17 +1307,16 @@ class _EFACompiler:
         idx = {val: i for i, val in enumerate(v.values)}
         for ev_name in sorted(copies, key=lambda e: self.order.get(e, len(self.order))):
             for cp in copies[ev_name]:
-                if v.name not in cp.reads and v.name not in cp.writes:
+                if v.name in cp.reads:
+                    r = cp.reads[v.name]
+                    pairs = {o: cp.writes.get(v.name, o) for o in (sorted(r, key=v.values.index) if isinstance(r, frozenset) else (r,))}
+                elif v.name in cp.rel:
+                    pairs = cp.rel[v.name]
+                else:
                     continue
                 j = len(events)
                 events.append(cp.event)
-                if v.name in cp.reads:
-                    old = idx[cp.reads[v.name]]
-                    new = idx[cp.writes[v.name]] if v.name in cp.writes else old
-                    trans.append((old, j, new))
-                else:
-                    new = idx[cp.writes[v.name]]
-                    trans += [(s, j, new) for s in range(n)]
+                trans += [(idx[o], j, idx[nv]) for o, nv in pairs.items()]
         delta = np.full((n, len(events)), -1, dtype=np.int32)
         for s, j, t in trans:
             delta[s, j] = t
@@ -1230,6 +1324,52 @@ class _EFACompiler:
         marked = marks.pop(MARKING, np.ones(n, dtype=bool))
         states = tuple(str(x) for x in v.values)
         return Automaton(v.name, ComponentKind.PLANT, tuple(events), states, v.initial, delta, marked, marks)
+
+
+def _merge(copies: list[_Copy]) -> list[_Copy]:
+    """Merge copies that differ only in the values read into copies reading sets of values.
+
+    Copies with the same writes and update relations are combined one
+    variable at a time: copies equal on every other read variable unite their
+    values of this one.  Every merged copy reads a product of value sets (the
+    variable automata test each variable separately), and the union of the
+    products is exactly the set of valuations merged, so the behaviour is
+    unchanged (Waters' compiler merges the same way: ``copy.{x%2}``).
+    """
+    groups: dict[tuple, list[_Copy]] = defaultdict(list)
+    for cp in copies:
+        key = (
+            tuple(cp.writes.items()),
+            tuple((x, tuple(p.items())) for x, p in cp.rel.items()),
+            tuple(cp.reads),
+            tuple(sorted((n, tuple(sorted(map(id, bs)))) for n, bs in cp.observed.items())),
+        )
+        groups[key].append(cp)
+    out = []
+    for key, cps in groups.items():
+        names = key[2]
+        rows = [tuple(frozenset([cp.reads[x]]) for x in names) for cp in cps]
+        for k in range(len(names)):
+            merged: dict[tuple, set] = {}
+            for r in rows:
+                merged.setdefault(r[:k] + r[k + 1 :], set()).update(r[k])
+            rows = [rest[:k] + (frozenset(vals),) + rest[k:] for rest, vals in merged.items()]
+        first = cps[0]
+        for r in rows:
+            reads = {x: (next(iter(v)) if len(v) == 1 else v) for x, v in zip(names, r)}
+            out.append(_Copy(first.event, first.choice, reads, dict(first.writes), dict(first.rel), dict(first.observed)))
+    return out
+
+
+def _show(v) -> str:
+    """A value read: ``3``, or a set of values ``{1,3}``."""
+    if isinstance(v, frozenset):
+        return "{" + ",".join(str(x) for x in sorted(v, key=lambda a: (isinstance(a, Atom), str(a) if isinstance(a, Atom) else a))) + "}"
+    return str(v)
+
+
+def _plain(v):
+    return int(v) if isinstance(v, bool) else v
 
 
 def _conjuncts(e: Expr) -> list[Expr]:
