@@ -22,8 +22,8 @@ Passes (each a method of :class:`_ModuleCompiler`)
        lists (``rcv_ok``, ``rcv_seq_ok[3]``).
     5. ``ComponentList``: ``SimpleComponent``, ``ForeachComponent`` (nested,
        with an optional guard), ``Instance`` (another module of the same
-       folder, its components and local events prefixed ``inst.``),
-       ``VariableComponent``.
+       folder, its components and local events, propositions included,
+       prefixed ``inst.`` as in Waters), ``VariableComponent``.
     6. EFA: if the module has variables, :class:`_EFACompiler` compiles them
        away (below).
 
@@ -52,30 +52,39 @@ Group nodes (Waters ``GroupNodeCompiler`` semantics, checked with Waters 2019)
     unless it contains one simple node).  Propositions on a group node are
     ignored, as Waters does.
 
-Extended finite automata (compiled, not refused)
+Extended finite automata (compiled, not refused; :class:`_EFACompiler`)
     A ``VariableComponent`` with a finite range becomes a PLANT automaton
     (Waters' choice) whose states are the values of the range; its initial
     state satisfies ``VariableInitial`` (exactly one value must); its
-    ``VariableMarking`` predicates give its propositions (no
-    ``:accepting`` marking: every value marked).  An event ``e`` labelling
-    an edge with a ``GuardActionBlock`` is *split*: one copy per choice of
-    guarded edge in each component that has such edges for ``e`` and per
-    valuation of the variables that the choice reads (guards and right-hand
-    sides) satisfying all the guards.  The copy of ``e`` is in the alphabet of
-    the location automata that have ``e`` (each guarded component moves
-    along the edges of its choice; the others along all their ``e`` edges)
-    and of every variable read or written; a variable automaton moves from
-    the value read to the value assigned (a variable not assigned keeps its
-    value).  An assignment out of the variable's range, or two components
-    assigning different values, disables the copy.  The synchronous product
-    of the compiled automata is the EFA's state space (locations times
-    values), which is what the Waters compiler produces too.  Copy names:
-    ``e{x=1,y'=0}`` (values read, then values written, primed), with
-    ``#2``, ``#3`` ... appended when two choices read and write the same; an
-    event with a single copy keeps its name, as in Waters.  Waters' own copy
-    names (``e.{x==1}``) come from its constraint propagator and are not
-    reproduced.  Primed variables in guards, nondeterministic initial
-    values and unbounded ranges are refused (:class:`UnsupportedError`).
+    ``VariableMarking`` predicates give its propositions (no ``:accepting``
+    marking: every value marked).  An event ``e`` labelling an edge with a
+    ``GuardActionBlock`` is *split* (:meth:`_EFACompiler.split`): one copy
+    per choice of guard/action block in each component guarding ``e`` and
+    per combination of values of the *enumerated* variables, those a guard
+    relates to another variable or a right-hand side reads to compute
+    another variable; *local* variables (tested alone, or updated from
+    themselves) are not enumerated, the copy carries their transition
+    relation (:meth:`_EFACompiler.valuations`).  Copies with the same effect
+    are merged into copies reading sets of values (:func:`_merge`; exact,
+    the merged valuations form products of sets).  A copy is in the alphabet
+    of the location automata that have ``e`` (a guarding component moves
+    along the edges of its choice, the others along all their ``e`` edges)
+    and of every variable it reads or writes.  An assignment out of the
+    variable's range, or two components assigning different values,
+    disables the copy.  Guards of PROPERTY components only *observe*: they
+    refine the copies (the variables they test are enumerated) but never
+    restrict the system, since Waters leaves properties out of conflict and
+    controllability checks.  The synchronous product of the compiled
+    automata is the EFA's state space (locations times values), which is
+    what the Waters compiler produces too.  Copy names: ``e{x=1,y'=0}``
+    (values read, then written), ``e{x={0,2}}`` (a set read),
+    ``e{x'={0->1,1->2}}`` (an update relation), with ``#2``, ``#3`` ...
+    appended when two choices read and write the same; an event with a
+    single copy keeps its name, as in Waters.  Waters' own copy names
+    (``e.{x==1}``) come from its constraint propagator and are not
+    reproduced.  Primed variables, actions in properties, nondeterministic
+    initial values and unbounded ranges are refused
+    (:class:`UnsupportedError`).
 
 Restrictions (:class:`~verifier.errors.UnsupportedError`, naming the line)
     Nondeterministic automata (two targets for one state and event, several
