@@ -22,6 +22,7 @@ from verifier.encoding import (
     f_not,
     f_or,
     make_problem,
+    small_product_reachable,
     subproduct_lemmas,
 )
 from verifier.errors import ModelError
@@ -213,6 +214,15 @@ def test_subproduct_lemmas_exclude_no_reachable_state(m):
         for c, q in cube:
             inside &= local[:, c] == q
         assert not inside.any(), cube
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(models(budget=600))
+def test_small_product_reachable_equals_the_explicit_search(m):
+    for group in (m.components[:2], m.components[-3:], m.components[:1]):
+        got = {tuple(r) for r in small_product_reachable(group).tolist()}
+        want = {tuple(int(x) for x in r) for r in np.asarray(explore(SyncProduct(group)).local).tolist()}
+        assert got == want
 
 
 def test_subproduct_lemmas_of_the_auv_hold_in_its_326592_states(auv):

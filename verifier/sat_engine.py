@@ -67,6 +67,7 @@ from .bmc import check_bmc
 from .certificate import certificate_dict, write_certificate
 from .encoding import (
     DEFAULT_SOLVER,
+    F_TRUE,
     NO_LEMMAS,
     EngineResult,
     Lemmas,
@@ -164,6 +165,8 @@ class SatOptions:
         Largest component group of a sub-product (2 or 3).
     lemma_product : int
         Largest product of component sizes of a group.
+    lemma_budget : float or None
+        Seconds at most spent on lemmas (the groups explored so far are kept).
     simple_path : bool
         Simple-path constraints in k-induction.
     auto_bmc_depth : int
@@ -181,6 +184,7 @@ class SatOptions:
     lemmas: bool = True
     lemma_group: int = 3
     lemma_product: int = 4096
+    lemma_budget: float | None = 20.0
     simple_path: bool = True
     auto_bmc_depth: int = 10
     mic_attempts: int = 3
@@ -202,10 +206,13 @@ def _deadline(opts: SatOptions, t0: float) -> float | None:
 
 
 def _lemmas(problem: SafetyProblem, opts: SatOptions, deadline) -> Lemmas:
-    if not opts.lemmas:
+    if not opts.lemmas or problem.good == F_TRUE:  # a valid property needs no strengthening
         return NO_LEMMAS
+    stop = time.monotonic() + opts.lemma_budget if opts.lemma_budget is not None else None
+    if deadline is not None:
+        stop = deadline if stop is None else min(stop, deadline)
     return subproduct_lemmas(
-        problem.encoding, max_group=opts.lemma_group, max_product=opts.lemma_product, deadline=deadline
+        problem.encoding, max_group=opts.lemma_group, max_product=opts.lemma_product, deadline=stop
     )
 
 
@@ -246,11 +253,14 @@ def _run_auto(problem, opts, deadline) -> EngineResult:
     r = _run_ic3(problem, opts, deadline)
     clauses += r.clauses
     if r.verdict is Verdict.FAIL and len(r.run) > d0 + 1:
-        s = check_bmc(problem, depth=len(r.run), start=d0 + 1, deadline=deadline, solver=opts.solver)
+        s = check_bmc(problem, depth=len(r.run) - 1, start=d0 + 1, deadline=deadline, solver=opts.solver)
         clauses += s.clauses
         if s.verdict is Verdict.FAIL:
             stats = dict(r.stats, shortest=True, ic3_length=len(r.run))
             return replace(s, method="auto:ic3+bmc", clauses=clauses, seconds=time.monotonic() - t0, stats=stats)
+        # BMC covered depths up to s.depth: IC3's run is shortest iff that is every shorter depth
+        stats = dict(r.stats, shortest=s.depth >= len(r.run) - 1, bmc_depth=s.depth)
+        return replace(r, method="auto:ic3+bmc", clauses=clauses, seconds=time.monotonic() - t0, stats=stats)
     if r.verdict is Verdict.FAIL:
         stats = dict(r.stats, shortest=True)  # BMC covered every shorter depth
         return replace(r, method="auto:ic3", clauses=clauses, seconds=time.monotonic() - t0, stats=stats)

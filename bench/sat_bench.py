@@ -1,0 +1,160 @@
+"""Benchmark of the SAT engine: BMC to depth 50 and IC3 proofs on the AUV and larger Waters models.
+
+Usage::
+
+    python bench/sat_bench.py                 # the default model list, a markdown table
+    python bench/sat_bench.py --json out.json # also the raw figures
+    python bench/sat_bench.py --models auv philo/dining_philosophers_12 --timeout 120
+
+For every model and property (controllability of the specifications, deadlock
+freedom of plants || specifications) it measures
+
+* ``bmc``: incremental BMC to depth 50 (or to the first counterexample):
+  the depth reached, seconds, clauses given to the solver;
+* ``ic3``: IC3 without strengthening lemmas;
+* ``ic3+L``: the sub-product lemmas (their own time in ``lemma s``) and IC3
+  with them; the frames, the learnt clauses and the size of the shrunk
+  invariant; the certificate is written and validated with the checker's
+  backend (its time in ``check s``).
+
+Seconds are wall-clock on this machine (one core), encoding included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from verifier.bmc import check_bmc  # noqa: E402
+from verifier.certificate import validate  # noqa: E402
+from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas  # noqa: E402
+from verifier.ic3 import check_ic3  # noqa: E402
+from verifier.sat_engine import check_sat  # noqa: E402
+from verifier.wmod import read_wmod  # noqa: E402
+
+WATERS = ROOT.parent / "shared" / "benchmarks" / "waters"
+DEFAULT = [
+    "auv",
+    "agv/agv",
+    "agv/agvb",
+    "bmw/big_bmw",
+    "bmw/dreitueren",
+    "bmw/koordwsp",
+    "philo/dining_philosophers_12",
+    "philo/dirty_philosophers_12",
+    "simple/ipc_lswitch_sup",
+    "simple/ipc_uswitch",
+    "transfer_line/tline_6",
+    "profisafe/profisafe_i4host_efa",
+]
+
+
+def model_path(name: str) -> Path:
+    if name == "auv":
+        return ROOT / "models" / "auv" / "auv.wmod"
+    return WATERS / f"{name}.wmod"
+
+
+def bench_one(name: str, kind: str, depth: int, timeout: float) -> list[dict]:
+    path = model_path(name)
+    m = read_wmod(path)
+    rows = []
+    t0 = time.monotonic()
+    problem = make_problem(kind, m.plants, m.specifications)
+    build = time.monotonic() - t0
+    base = {"model": name, "property": kind, "components": len(m.plants) + len(m.specifications)}
+
+    t = time.monotonic()
+    r = check_bmc(problem, depth=depth, deadline=time.monotonic() + timeout)
+    rows.append(dict(base, method="bmc", verdict=r.verdict.value, depth=r.depth, seconds=time.monotonic() - t + build, clauses=r.clauses))
+
+    t = time.monotonic()
+    r = check_ic3(make_problem(kind, m.plants, m.specifications), lemmas=NO_LEMMAS, deadline=time.monotonic() + timeout)
+    rows.append(
+        dict(
+            base,
+            method="ic3",
+            verdict=r.verdict.value,
+            depth=r.depth,
+            seconds=time.monotonic() - t,
+            clauses=r.clauses,
+            learnt=r.stats.get("learnt"),
+            invariant=r.stats.get("invariant_clauses"),
+        )
+    )
+
+    t = time.monotonic()
+    pr = make_problem(kind, m.plants, m.specifications)
+    lem = subproduct_lemmas(pr.encoding)
+    lemma_s = time.monotonic() - t
+    r = check_ic3(pr, lemmas=lem, deadline=time.monotonic() + timeout)
+    row = dict(
+        base,
+        method="ic3+L",
+        verdict=r.verdict.value,
+        depth=r.depth,
+        seconds=time.monotonic() - t,
+        lemma_seconds=lemma_s,
+        lemmas=len(lem),
+        clauses=r.clauses,
+        learnt=r.stats.get("learnt"),
+    )
+    if r.verdict.value == "pass":
+        with tempfile.TemporaryDirectory() as d:
+            res = check_sat(kind, m.plants, m.specifications, method="ic3", timeout=timeout, certificate_path=Path(d) / "c.json", model_file=path)
+            row["invariant"] = res.details.get("invariant_clauses")
+            t = time.monotonic()
+            row["valid"] = validate(Path(d) / "c.json").valid
+            row["check_seconds"] = time.monotonic() - t
+    rows.append(row)
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    head = "| model | property | method | verdict | depth | seconds | clauses | lemmas (s) | learnt | invariant | certificate (check s) |"
+    out = [head, "|---|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        lem = f"{r['lemmas']} ({r['lemma_seconds']:.2f})" if "lemmas" in r else ""
+        cert = "" if "valid" not in r else f"{'valid' if r['valid'] else 'INVALID'} ({r['check_seconds']:.2f})"
+        out.append(
+            f"| {r['model']} | {r['property']} | {r['method']} | {r['verdict']} | {r['depth']} | {r['seconds']:.2f} | "
+            f"{r['clauses']:,} | {lem} | {r.get('learnt') if r.get('learnt') is not None else ''} | "
+            f"{r.get('invariant') if r.get('invariant') is not None else ''} | {cert} |"
+        )
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--models", nargs="*", default=DEFAULT)
+    ap.add_argument("--properties", nargs="*", default=["controllable", "deadlock"])
+    ap.add_argument("--depth", type=int, default=50)
+    ap.add_argument("--timeout", type=float, default=60.0, help="seconds per method run")
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args(argv)
+    rows = []
+    for name in args.models:
+        for kind in args.properties:
+            try:
+                got = bench_one(name, kind, args.depth, args.timeout)
+            except Exception as exc:  # a model the reader cannot read yet: report and go on
+                print(f"{name} {kind}: {type(exc).__name__}: {exc}", file=sys.stderr)
+                continue
+            rows.extend(got)
+            for r in got:
+                print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in r.items()}), file=sys.stderr, flush=True)
+    print(table(rows))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
