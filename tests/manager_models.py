@@ -132,7 +132,7 @@ def mission_text(phases) -> str:
     for k, tasks_ in enumerate(phases, 1):
         lines.append(f"Phase:{k};")
         lines.append(f"Start: {x}; {k}.0; -2.0; 0;0;0;")
-        for j, flags in enumerate(tasks_):
+        for flags in tasks_:
             x += 1.0
             b, c, t, g = flags
             lines.append(f"Task: {x}; {k}.0; -2.0; 0;0;0; {b};{c};{t};{g}; 60; navegacao; 0.5;")

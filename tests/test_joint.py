@@ -28,9 +28,9 @@ from verifier.resources import Limits
 from verifier.simulator import Simulator
 
 
-def _joint(text, plants, specs=(), n_tasks=1, payload=Payload()):
+def _joint(text, plants, specs=(), n_tasks=1, payload=None):
     cl = build_closed_loop(plants, specs)
-    tk = tasks(n_tasks, payload)
+    tk = tasks(n_tasks, payload or Payload())
     mgr = compile_manager(policy(text), build_plan(tk), cl)
     return cl, mgr, explore_joint(cl, mgr), tk
 
@@ -189,7 +189,7 @@ def test_manager_relation_covers_every_table_entry():
     assert mgr.atom_text(0) == "G_m in {I}"
     live = int((~mgr.is_goal).sum())
     covered = {}
-    for m, e, classes, sel, m2 in rows:
+    for m, e, classes, _sel, _m2 in rows:
         covered.setdefault((m, e), set()).update(classes)
     assert len(covered) == live * len(cl.events)
     assert all(c == set(range(mgr.n_classes)) for c in covered.values())

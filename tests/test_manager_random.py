@@ -9,12 +9,10 @@ size of the joint system.
 
 from __future__ import annotations
 
-import dataclasses
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import ROOT
 from manager_models import mission_text, simulator_counts
 from test_mission_checks import CORRECTED, KINDS, THESIS, _props, _run, _setup_of
 

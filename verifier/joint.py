@@ -663,9 +663,9 @@ class Manager:
             else:
                 for j, e in enumerate(self.event_names):
                     if self.ctrl[j]:
-                        lev = self._tabulate(lambda orc, e=e: self._level(st, e, orc))
+                        lev = self._tabulate(lambda orc, e=e, st=st: self._level(st, e, orc))
                         sel[j] = [lv is Level.SELECT for lv in lev]
-                    res = self._tabulate(lambda orc, e=e: self._update(st, e, orc))
+                    res = self._tabulate(lambda orc, e=e, st=st: self._update(st, e, orc))
                     nxt[j] = [self._intern(r) for r in res]
             sel_rows.append(sel)
             next_rows.append(nxt)

@@ -486,7 +486,6 @@ def _groups(setup, failing: np.ndarray, reach, make, nominal, max_groups: int, f
     reps.sort(key=lambda r: (r[0], len(keys[r[2]]), r[1]))
     out = []
     causes: dict[tuple, dict] = {}
-    names = setup.cl.event_names
     for n, (d, s, sq, count) in enumerate(reps):
         item = {"faults": list(keys[sq]), "states": count, "length": d}
         sig = _signature(setup, s)
@@ -531,7 +530,7 @@ def _region_edges(g: JointGraph, allowed: np.ndarray, region: np.ndarray) -> int
 
 
 def _outcome(spec, result: Result, setup, nominal, groups=None) -> Outcome:
-    extra = {}
+    """Confirm the evidence with the simulator; a refuted trace is an internal error."""
     replayed, msg = None, None
     if result.counterexample is not None:
         replayed, msg = _confirm(setup, result.counterexample, nominal)
@@ -545,8 +544,8 @@ def _outcome(spec, result: Result, setup, nominal, groups=None) -> Outcome:
                            f"({bad.get('replay_message')})", replayed=False, replay_message=bad.get("replay_message"))
     if result.counterexample is not None and not replayed:
         return Outcome(spec, result, error=f"internal error: the reference simulator refuted the counterexample ({msg})",
-                       replayed=False, replay_message=msg, extra=extra)
-    return Outcome(spec, result, replayed=replayed, replay_message=msg, extra=extra)
+                       replayed=False, replay_message=msg)
+    return Outcome(spec, result, replayed=replayed, replay_message=msg)
 
 
 def _all_failures(spec) -> tuple[bool, int]:
@@ -594,7 +593,7 @@ def _progress(setup) -> np.ndarray:
     """Per manager state, how far the plan is (reference index; -1 outside the plan mode)."""
     mgr, plan = setup.manager, setup.plan
     out = np.full(mgr.n_states, -1, dtype=np.int64)
-    for i, (mode, stage, pos, task, goal) in enumerate(mgr.states):
+    for i, (mode, _stage, pos, _task, goal) in enumerate(mgr.states):
         if mgr.modes[mode].follows_plan and not goal and 0 <= pos < plan.end:
             out[i] = pos if pos < plan.n_main else plan.first[plan.task[pos]]
     return out
@@ -821,10 +820,9 @@ def _no_stall(spec, setup: MissionSetup, nominal) -> Outcome:
     af, mg = _all_failures(spec)
     fault = ~setup.event_mask(nominal) & ~cl.controllable
     groups = _groups(setup, stalled, R, make, nominal, mg, fault) if af else None
-    by = {}
     return _outcome(spec, Result(Verdict.FAIL, int(region.sum()), g.n_transitions, counterexample=make(s),
                                  reason=f"{n:,} state(s) where the plan's next controllable event is disabled",
-                                 details={**details, **by}), setup, nominal, groups)
+                                 details=details), setup, nominal, groups)
 
 
 def _invariant(spec, setup: MissionSetup, nominal) -> Outcome:

@@ -65,8 +65,8 @@ import random
 import re
 import tomllib
 from collections import deque
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -710,7 +710,7 @@ class Simulator:
         """Table 6.2 line 6: the plan's events in order, in_h2o/out_h2o free in between."""
         st = self.initial()
         free = [e for e in ("in_h2o", "out_h2o") if e in self.kind]
-        for i, (e, ctrl, t) in enumerate(self.main):
+        for i, (e, _ctrl, t) in enumerate(self.main):
             if not self.enabled(st.q, e):
                 for f in free:
                     if self.enabled(st.q, f) and self.enabled(self.step(st, f).q, e):
