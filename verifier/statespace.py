@@ -37,6 +37,7 @@ import numpy as np
 __all__ = ["Layout", "DenseIndex", "HashIndex", "make_index", "Growable", "DENSE_LIMIT"]
 
 DENSE_LIMIT = 1 << 27  # slots (512 MiB of int32) for the dense index
+_SMALL = 8  # batches up to this size take the scalar path of DenseIndex (same result, less overhead)
 _WORD_CAP = 1 << 62
 MAX_STATES = (1 << 31) - 2
 
@@ -167,6 +168,8 @@ class DenseIndex:
         return self._map[keys[:, 0]]
 
     def insert(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if keys.shape[0] <= _SMALL:
+            return self._insert_small(keys)
         k = keys[:, 0]
         ids = self._map[k]
         new = ids < 0
@@ -185,6 +188,26 @@ class DenseIndex:
         ids[pos] = self._map[kn]
         is_new[pos[win]] = True
         self._keys.append(kn[win, None])
+        return ids, is_new
+
+    def _insert_small(self, keys):
+        """Scalar path for tiny batches (deep, thin searches): same result as :meth:`insert`."""
+        m = self._map
+        ids = np.empty(keys.shape[0], dtype=np.int32)
+        is_new = np.zeros(keys.shape[0], dtype=bool)
+        fresh = []
+        for i, k in enumerate(keys[:, 0].tolist()):
+            v = int(m[k])
+            if v < 0:
+                v = self.size + len(fresh)
+                if v > MAX_STATES:
+                    raise OverflowError("more than 2^31 states")
+                m[k] = v
+                fresh.append(k)
+                is_new[i] = True
+            ids[i] = v
+        if fresh:
+            self._keys.append(np.array(fresh, dtype=np.int64)[:, None])
         return ids, is_new
 
 
