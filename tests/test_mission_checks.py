@@ -248,3 +248,20 @@ def test_reference_property_files(policy, passes):
         elif o.verdict == "fail":
             assert o.replayed, k
         assert o.result.seconds < 120
+
+
+def test_verifier_check_runs_the_mission_kinds(tmp_path):
+    from click.testing import CliRunner
+
+    from verifier.cli import main
+
+    _props(tmp_path, CORRECTED, ONE_TASK, checks=KINDS[:2])
+    r = CliRunner().invoke(main, ["check", str(tmp_path / "p.toml"), "-q"])
+    assert r.exit_code == 0, r.output
+    _props(tmp_path, THESIS, ONE_TASK, checks=KINDS[1:2])
+    r = CliRunner().invoke(main, ["check", str(tmp_path / "p.toml"), "--json"])
+    assert r.exit_code == 1
+    doc = json.loads(r.output)
+    cex = doc["checks"][0]["counterexample"]
+    assert cex["replayed"] is True and cex["steps"][0]["issuer"] == "environment"
+    assert {"event", "issuer", "mode", "stage", "plan", "changed"} <= set(cex["steps"][0])

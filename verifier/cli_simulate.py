@@ -66,6 +66,18 @@ def _sim_from_files(model, policy, mission, order, nominal):
     return build_simulator(model, policy, mission, order=order_t, nominal=tuple(nominal) or DEFAULT_NOMINAL)
 
 
+def _locate(name: str, report: Path) -> str:
+    """A setup path of a report: as written (absolute, or relative to the working directory),
+    else relative to the report's directory or one of its parents."""
+    p = Path(name)
+    if p.is_absolute() or p.exists():
+        return str(p)
+    for base in [report.resolve().parent, *report.resolve().parents]:
+        if (base / p).exists():
+            return str(base / p)
+    return str(p)
+
+
 def _replay_report(path: Path, only, json_out) -> int:
     from .simulator import build_simulator
 
@@ -96,7 +108,8 @@ def _replay_report(path: Path, only, json_out) -> int:
             sim = sims.get(key)
             if sim is None:
                 order = tuple(int(x) for x in setup["order"].split(",") if x)
-                sim = build_simulator(setup["model"], setup["policy"], setup["mission"], order=order,
+                sim = build_simulator(_locate(setup["model"], path), _locate(setup["policy"], path),
+                                      _locate(setup["mission"], path), order=order,
                                       nominal=tuple(setup.get("nominal", ())))
                 sims[key] = sim
             conf = sim.confirm(cex["steps"], claim, initial=cex.get("initial"))

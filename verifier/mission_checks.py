@@ -293,13 +293,22 @@ def prepare(spec: CheckSpec, model: Model, limits=None, progress=None) -> tuple[
     seconds["explore"] = round(time.monotonic() - t2, 3)
     if not graph.complete:
         raise _Incomplete(graph.stop_reason or "limit reached", graph.n_states, graph.n_transitions)
-    files = {"model": str(spec.model), "policy": str(policy_path), "mission": str(mission_path),
+    files = {"model": _portable(spec.model), "policy": _portable(policy_path), "mission": _portable(mission_path),
              "order": ",".join(str(x) for x in order), "supervisors": sup_kind,
              "plants": list(plants_g), "specs": list(specs_g)}
     setup = MissionSetup(policy, mission, tuple(order), tuple(tasks), pg, cl, mgr, graph, plants, sups, files, seconds)
     _SETUP_CACHE.clear()
     _SETUP_CACHE[key] = setup
     return setup, True
+
+
+def _portable(path) -> str:
+    """``path`` relative to the working directory when it lies below it (reports stay portable)."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(p)
 
 
 class _Incomplete(VerifierError):
