@@ -206,6 +206,7 @@ def test_engine_counts_match_the_simulator_on_the_auv(tmp_path):
         ('nominal = ["nothing_*"]', "'nominal': 'nothing_*' matches no uncontrollable event"),
         ('goal = "mode == sleeping"', "goal: predicate: manager variable 'mode' has no value 'sleeping'"),
         ('all_failures = "maybe"', "'all_failures' must be one of true, false"),
+        ('engine = "sat"', "the mission kinds run on the explicit engine only"),
     ],
 )
 def test_bad_options_are_errors_with_file_and_line(tmp_path, keys, message):

@@ -573,6 +573,12 @@ def _all_failures(spec) -> tuple[bool, int]:
 def run_mission_check(spec: CheckSpec, model: Model, ctx: Context) -> Outcome:
     """Runner of every mission kind (registered in :data:`verifier.checks.RUNNERS`)."""
     t0 = time.monotonic()
+    if spec.options.get("engine") == "sat":
+        from .errors import UnsupportedError
+
+        raise UnsupportedError(f"check '{spec.name}': the mission kinds run on the explicit engine only "
+                               "(engine = \"explicit\" or \"auto\"); the SAT encoding of the manager is "
+                               "Manager.relation()", file=spec.file, line=spec.line)
     try:
         setup, fresh = prepare(spec, model, _checks._limits(spec, ctx), ctx.progress)
     except _Incomplete as inc:
