@@ -80,6 +80,26 @@ def _print_outcomes(outcomes, *, states: str, header: str | None = None) -> None
             if r.counterexample is not None:
                 click.echo(counterexample_table(r.counterexample, states=states))
                 click.echo("replayed by the reference checker: " + ("yes" if o.replayed else "NO"))
+            groups = r.details.get("failure_groups") if r.details else None
+            if groups:
+                traced = [g for g in groups if g.get("counterexample")]
+                rest = len(groups) - len(traced)
+                groups = traced
+                click.echo(
+                    f"\nfailure groups (fault sequence -> failing states, shortest first): {len(traced)} with a trace"
+                    + (f", {rest} more in the JSON" if rest else "")
+                )
+                click.echo(
+                    table(
+                        ["faults", "states", "length", "replayed", "first trace"],
+                        [
+                            [" ".join(g.get("faults", [])) or "(none)", f"{g.get('states', 0):,}", g.get("length"),
+                             "yes" if g.get("replayed") else "NO", " ".join((g.get("counterexample") or {}).get("events", []))[:90]]
+                            for g in groups
+                        ],
+                        right=[1, 2],
+                    )
+                )
     counts = {}
     for o in outcomes:
         counts[o.verdict] = counts.get(o.verdict, 0) + 1
@@ -129,13 +149,15 @@ JSON_OPT = click.option(
 @JSON_OPT
 @click.option("--only", multiple=True, help="Run only the checks with these names.")
 @click.option("--stop-early", is_flag=True, help="Stop each search at its first counterexample (state counts partial).")
+@click.option("--all-failures", is_flag=True, help="Mission checks: every failing state grouped by its fault sequence, one trace per group.")
+@click.option("--max-groups", type=click.IntRange(min=1), default=None, help="With --all-failures: at most this many groups per check.")
 @click.option("--junit", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a JUnit XML report (one testcase per check).")
 @click.option("--sarif", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a SARIF 2.1.0 log.")
 @click.option("--markdown", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Also write a Markdown summary (e.g. $GITHUB_STEP_SUMMARY).")
 @click.option("--html", "html_dir", type=click.Path(file_okay=False, path_type=Path), default=None, help="Also write a self-contained HTML report, DIR/index.html.")
 @_common_limits
 @_engine_opts
-def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, html_dir, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
+def check_cmd(properties, json_out, only, stop_early, all_failures, max_groups, junit, sarif, markdown, html_dir, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
     """Run the checks of a property file (TOML) and report one row per check.
 
     Exit 0 if every check holds, 1 if one fails, 2 on bad input or internal
@@ -150,6 +172,10 @@ def check_cmd(properties, json_out, only, stop_early, junit, sarif, markdown, ht
     outcomes = []
     t0 = time.monotonic()
     for spec in checks:
+        if all_failures:
+            from .mission_checks import with_all_failures
+
+            spec = with_all_failures(spec, max_groups)
         ctx = _context(limit_states, timeout, prog, stop_early, engine, depth, certificate_dir)
         out = run_check(spec, ctx)
         prog.clear()

@@ -24,7 +24,6 @@ first, one replayed trace per group).  Only this module prints.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 import time
@@ -34,6 +33,7 @@ import click
 
 from .cli import EXIT_ERROR, EXIT_FAIL, EXIT_PASS, EXIT_UNKNOWN, main
 from .errors import ModelError
+from .mission_checks import with_all_failures
 from .render import counterexample_table, table
 
 __all__ = ["simulate_command", "mission_check_command"]
@@ -224,11 +224,8 @@ def mission_check_command(properties, only, all_failures, max_groups, states_mod
     outcomes = []
     t0 = time.monotonic()
     for spec in checks:
-        if all_failures and spec.kind in ("mission-nonblocking", "nominal-completion", "no-stall", "mission-invariant"):
-            opts = dict(spec.options, all_failures=["true"])
-            if max_groups:
-                opts["max_groups"] = [str(max_groups)]
-            spec = dataclasses.replace(spec, options=opts)
+        if all_failures:
+            spec = with_all_failures(spec, max_groups)
         outcomes.append(run_check(spec, Context()))
     verdicts = {o.verdict for o in outcomes}
     code = (EXIT_ERROR if "error" in verdicts else EXIT_FAIL if "fail" in verdicts

@@ -65,6 +65,8 @@ Limitations
 
 from __future__ import annotations
 
+import dataclasses
+
 import fnmatch
 import time
 from collections.abc import Sequence
@@ -555,6 +557,19 @@ def _outcome(spec, result: Result, setup, nominal, groups=None) -> Outcome:
         return Outcome(spec, result, error=f"internal error: the reference simulator refuted the counterexample ({msg})",
                        replayed=False, replay_message=msg)
     return Outcome(spec, result, replayed=replayed, replay_message=msg)
+
+
+ALL_FAILURE_KINDS = ("mission-nonblocking", "nominal-completion", "no-stall", "mission-invariant")
+
+
+def with_all_failures(spec: CheckSpec, max_groups: int | None = None) -> CheckSpec:
+    """``spec`` asking for every failure group (``--all-failures``); other kinds unchanged."""
+    if spec.kind not in ALL_FAILURE_KINDS:
+        return spec
+    opts = dict(spec.options, all_failures=["true"])
+    if max_groups:
+        opts["max_groups"] = [str(max_groups)]
+    return dataclasses.replace(spec, options=opts)
 
 
 def _all_failures(spec) -> tuple[bool, int]:
