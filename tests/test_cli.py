@@ -168,3 +168,18 @@ def test_sat_engine_refuses_kinds_it_does_not_handle(tmp_path, factory):
     r = run("check", p, "--json")
     assert r.exit_code == 2
     assert "sat engine does not handle 'local-modular'" in json.loads(r.output)["checks"][0]["error"]
+
+
+def test_check_all_failures_groups_by_fault_sequence():
+    r = run(
+        "check", ROOT / "properties" / "auv-mission-thesis.toml", "--only", "fig6_3-recoverable",
+        "--all-failures", "--max-groups", "2", "--json",
+    )
+    assert r.exit_code == 1
+    (c,) = json.loads(r.output)["checks"]
+    groups = c["details"]["failure_groups"]
+    traced = [g for g in groups if g.get("counterexample")]
+    assert len(traced) == 2 and all(g["replayed"] for g in traced)
+    # shortest first, and each trace's faults are its group's fault sequence
+    assert [g["length"] for g in traced] == sorted(g["length"] for g in traced)
+    assert traced[0]["faults"] == ["ctr_btr"] and traced[0]["counterexample"]["events"] == ["ctr_btr"]
