@@ -32,7 +32,7 @@ from .errors import ModelError
 from .model import Model
 from .supremica import read_supremica
 from .wmod import read_wdes, read_wmod, write_wmod
-from .xmlsafe import local_name, parse_xml
+from .xmlsafe import local_name, parse_xml, read_bytes
 
 __all__ = ["FORMATS", "read_model", "write_model", "detect_format"]
 
@@ -96,10 +96,7 @@ def read_model(path: str | Path, data: bytes | None = None, *, format: str | Non
     """
     path = str(path)
     if data is None:
-        try:
-            data = Path(path).read_bytes()
-        except OSError as exc:
-            raise ModelError(f"cannot read file: {exc.strerror}", file=path) from None
+        data = read_bytes(path)
     if format is None:
         format = detect_format(path, data)
     reader = FORMATS.get(format)

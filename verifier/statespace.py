@@ -145,20 +145,28 @@ def _hash(keys: np.ndarray) -> np.ndarray:
     return h
 
 
-class DenseIndex:
+class _Index:
+    """What both indexes share: the id-ordered key store."""
+
+    _keys: Growable
+
+    @property
+    def size(self) -> int:
+        """Number of states stored (ids are ``0 .. size - 1``)."""
+        return len(self._keys)
+
+    @property
+    def keys(self) -> np.ndarray:
+        """Keys of all states, in id order, shape ``(size, n_words)``."""
+        return self._keys.view()
+
+
+class DenseIndex(_Index):
     """State index over a one-word key space of at most :data:`DENSE_LIMIT` slots."""
 
     def __init__(self, space: int):
         self._map = np.full(space, -1, dtype=np.int32)
         self._keys = Growable((1,), np.int64)
-
-    @property
-    def size(self) -> int:
-        return len(self._keys)
-
-    @property
-    def keys(self) -> np.ndarray:
-        return self._keys.view()
 
     @property
     def nbytes(self) -> int:
@@ -211,7 +219,7 @@ class DenseIndex:
         return ids, is_new
 
 
-class HashIndex:
+class HashIndex(_Index):
     """State index for keys of any width: vectorised open addressing."""
 
     def __init__(self, n_words: int, capacity: int = 1 << 16):
@@ -219,14 +227,6 @@ class HashIndex:
         self.n_words = n_words
         self._table = np.full(cap, -1, dtype=np.int32)
         self._keys = Growable((n_words,), np.int64)
-
-    @property
-    def size(self) -> int:
-        return len(self._keys)
-
-    @property
-    def keys(self) -> np.ndarray:
-        return self._keys.view()
 
     @property
     def nbytes(self) -> int:

@@ -15,7 +15,15 @@ from lxml import etree
 
 from .errors import ModelError
 
-__all__ = ["parse_xml", "local_name"]
+__all__ = ["parse_xml", "local_name", "read_bytes"]
+
+
+def read_bytes(path: str | Path) -> bytes:
+    """The content of ``path``; an unreadable file is a :class:`ModelError` naming it."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise ModelError(f"cannot read file: {exc.strerror}", file=str(path)) from None
 
 
 def _parser() -> etree.XMLParser:
@@ -40,10 +48,7 @@ def parse_xml(path: str | Path, data: bytes | None = None) -> etree._ElementTree
     """
     path = str(path)
     if data is None:
-        try:
-            data = Path(path).read_bytes()
-        except OSError as exc:
-            raise ModelError(f"cannot read file: {exc.strerror}", file=path) from None
+        data = read_bytes(path)
     for marker in (b"<!DOCTYPE", b"<!ENTITY"):
         pos = data.find(marker)
         if pos >= 0:
