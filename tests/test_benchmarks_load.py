@@ -30,7 +30,7 @@ BENCH = ROOT.parent / "shared" / "benchmarks" / "waters"
 REFERENCE = json.loads((ROOT / "tests" / "data" / "waters_reference.json").read_text())["models"]
 MODELS = sorted(str(p.relative_to(BENCH).with_suffix("")) for p in BENCH.rglob("*.wmod"))
 FAST_STATES = 120_000
-SLOW_LOADS = {m for m in MODELS if m.startswith("profisafe/profisafe_i5") or m.startswith("profisafe/profisafe_i6")}
+SLOW_LOADS = {m for m in MODELS if m.startswith(("profisafe/profisafe_i5", "profisafe/profisafe_i6"))}
 
 # Models the reader refuses, with the reason.  None at present: every module of
 # the collection compiles (EFA included); a future model using, say, a
@@ -45,14 +45,14 @@ def expected_table() -> dict[str, dict]:
     for line in (BENCH / "EXPECTED.md").read_text().splitlines():
         m = re.match(r"^\|\s*([\w/]+)\s*\|\s*(\d+)\s*\|\s*(yes|no)\s*\|\s*(yes|no|)\s*\|$", line)
         if m:
-            rows[m.group(1)] = dict(states=int(m.group(2)), nonblocking=yes_no[m.group(3)], controllable=yes_no[m.group(4)])
+            rows[m.group(1)] = {"states": int(m.group(2)), "nonblocking": yes_no[m.group(3)], "controllable": yes_no[m.group(4)]}
     return rows
 
 
 EXPECTED = expected_table()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load(model: str):
     return read_wmod(BENCH / f"{model}.wmod")
 
@@ -61,7 +61,7 @@ def slow_if(cond: bool):
     return [pytest.mark.slow] if cond else []
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def figures(model: str) -> tuple[int, bool, bool]:
     """(states, nonblocking, controllable) of a benchmark, computed once per session."""
     m = load(model)

@@ -66,5 +66,5 @@ def test_quote_escapes_backslashes_quotes_and_newlines():
 
 @pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz not installed")
 def test_graphviz_accepts_the_output():
-    out = subprocess.run(["dot", "-Tsvg"], input=automaton_dot(machine()).encode(), capture_output=True, timeout=30)
+    out = subprocess.run(["dot", "-Tsvg"], check=False, input=automaton_dot(machine()).encode(), capture_output=True, timeout=30)
     assert out.returncode == 0 and b"<svg" in out.stdout

@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from .automaton import FORBIDDEN, MARKING, Automaton
 from .errors import LimitReached, ModelError
 
-__all__ = ["automaton_dot", "product_dot", "quote", "write_dot", "DEFAULT_MAX_STATES"]
+__all__ = ["DEFAULT_MAX_STATES", "automaton_dot", "product_dot", "quote", "write_dot"]
 
 DEFAULT_MAX_STATES = 500
 _VISITED = "#fde68a"

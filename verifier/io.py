@@ -34,7 +34,7 @@ from .supremica import read_supremica
 from .wmod import read_wdes, read_wmod, write_wmod
 from .xmlsafe import local_name, parse_xml, read_bytes
 
-__all__ = ["FORMATS", "read_model", "write_model", "detect_format"]
+__all__ = ["FORMATS", "detect_format", "read_model", "write_model"]
 
 FORMATS: dict[str, Callable[..., Model]] = {
     "wmod": read_wmod,

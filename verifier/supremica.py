@@ -58,7 +58,7 @@ from .errors import ModelError, UnsupportedError
 from .model import Model
 from .xmlsafe import local_name, parse_xml
 
-__all__ = ["read_supremica", "is_supremica"]
+__all__ = ["is_supremica", "read_supremica"]
 
 _TYPES = {
     "plant": ComponentKind.PLANT,

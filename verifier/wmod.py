@@ -38,17 +38,16 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
+import numpy as np
 from lxml import etree
 
-import numpy as np
-
-from .automaton import MARKING, Automaton, ComponentKind, Event, EventKind
+from .automaton import MARKING, Automaton, Event, EventKind
 from .errors import ModelError, UnsupportedError
 from .model import Model
 from .wmod_compile import COMPONENT_KINDS, EVENT_KINDS, NS, NS_BASE, compile_module
 from .xmlsafe import local_name, parse_xml
 
-__all__ = ["read_wmod", "read_wdes", "write_wmod", "wmod_bytes", "NS", "NS_BASE", "NS_DES"]
+__all__ = ["NS", "NS_BASE", "NS_DES", "read_wdes", "read_wmod", "wmod_bytes", "write_wmod"]
 
 NS_DES = "http://waters.sourceforge.net/xsd/des"
 

@@ -97,6 +97,7 @@ line, the element and the component.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -111,12 +112,10 @@ from .wmod_expr import (
     ASSIGNMENTS,
     Atom,
     Binary,
-    Const,
-    EnumRange,
+    Call,
     Expr,
     Ident,
     Indexed,
-    IntRange,
     Qualified,
     Scope,
     Unary,
@@ -131,7 +130,7 @@ from .wmod_expr import (
 )
 from .xmlsafe import local_name, parse_xml
 
-__all__ = ["compile_module", "NS", "NS_BASE", "EVENT_KINDS", "COMPONENT_KINDS"]
+__all__ = ["COMPONENT_KINDS", "EVENT_KINDS", "NS", "NS_BASE", "compile_module"]
 
 NS = "http://waters.sourceforge.net/xsd/module"
 NS_BASE = "http://waters.sourceforge.net/xsd/base"
@@ -228,7 +227,7 @@ class _Symbols:
 class _GA:
     """A guard/action block, interned: equal blocks are the same object (cheap to hash)."""
 
-    __slots__ = ("guards", "actions")
+    __slots__ = ("actions", "guards")
 
     def __init__(self, guards: tuple[Expr, ...], actions: tuple[Expr, ...]):
         self.guards = guards
@@ -283,7 +282,7 @@ class _Variable:
 class _ModuleCompiler:
     """Compiles one module (and, recursively, the modules it instantiates)."""
 
-    def __init__(self, path: str, root, *, parent: "_ModuleCompiler | None" = None, prefix: str = "", bindings=None):
+    def __init__(self, path: str, root, *, parent: _ModuleCompiler | None = None, prefix: str = "", bindings=None):
         self.path = path
         self.root = root
         self.parent = parent
@@ -361,8 +360,8 @@ class _ModuleCompiler:
                 self.component_list(el, self.scope)
         unused = set(self.bindings) - self.used_bindings
         if unused:
-            _, pel = self.bindings[sorted(unused)[0]][:2]
-            raise self.err(f"instance binds '{sorted(unused)[0]}', which is not a parameter of module '{root.get('Name')}'", pel)
+            _, pel = self.bindings[min(unused)][:2]
+            raise self.err(f"instance binds '{min(unused)}', which is not a parameter of module '{root.get('Name')}'", pel)
         return root.get("Name") or Path(self.path).stem, comment
 
     # -- names --------------------------------------------------------------------------
@@ -566,7 +565,7 @@ class _ModuleCompiler:
         else:
             raise ModelError("expected an event identifier", file=self.path, line=e.line, element=e.tag, automaton=automaton)
         evs = self.symbols.lookup(base, idx)
-        where = dict(file=self.path, line=e.line, element=e.tag, automaton=automaton)
+        where = {"file": self.path, "line": e.line, "element": e.tag, "automaton": automaton}
         if evs is None:
             raise ModelError(f"event '{base}' is not declared in <EventDeclList> (nor an event alias)", **where)
         if not evs and idx:
@@ -761,33 +760,49 @@ class _ModuleCompiler:
         return _Edge(src, dst, evs, ga, edge.sourceline)
 
     def efa_expr(self, el, scope: Scope, automaton) -> Expr:
-        """A guard or action with constants and foreach variables substituted; variables stay symbolic."""
+        """A guard or action: variables named by their compiled names, everything else substituted.
+
+        ``x`` and ``x[i]`` (a variable declared in a foreach loop) become the
+        identifier of the compiled variable (``inst.x``, ``x[2]``); constants,
+        foreach variables and atoms become values (:func:`substitute`).
+        """
         try:
-            e = parse_expr(el, self.path)
-            return substitute(e, scope, self.variable_names(el))
+            kept: set[str] = set()
+            e = self.bind_variables(parse_expr(el, self.path), scope, kept)
+            return substitute(e, scope, kept)
         except ModelError as exc:
             raise self.relocate(exc, el, automaton) from None
 
-    def variable_names(self, el=None) -> frozenset[str]:
-        """Names of the module's variables (declared anywhere in the component list)."""
-        top = self
-        while top.parent is not None:
-            top = top.parent
-        cached = getattr(top, "_varnames", None)
-        if cached is None:
-            names = set()
-            for v in top.root.iter():
-                if isinstance(v.tag, str) and local_name(v) == "VariableComponent":
-                    if v.get("Name"):
-                        names.add(v.get("Name"))
-                    for t, ch in _elements(v):
-                        if t in _IDENTIFIERS:
-                            names.add(local_name(ch) == "SimpleIdentifier" and ch.get("Name") or "")
-            cached = frozenset(names - {""})
-            top._varnames = cached
-        if self.prefix:
-            return cached | frozenset(self.prefix + n for n in cached)
-        return cached
+    def bind_variables(self, e: Expr, scope: Scope, kept: set[str]) -> Expr:
+        loc = {"line": e.line, "tag": e.tag}
+        if isinstance(e, Ident) and e.name in self.variable_bases and not scope.bound_here(e.name):
+            kept.add(self.prefix + e.name)
+            return Ident(self.prefix + e.name, **loc)
+        if isinstance(e, Indexed) and e.name in self.variable_bases:
+            full = self.prefix + index_name(e.name, [self.index_value(i, scope) for i in e.indexes])
+            kept.add(full)
+            return Ident(full, **loc)
+        if isinstance(e, Unary):
+            return Unary(e.op, self.bind_variables(e.sub, scope, kept), **loc)
+        if isinstance(e, Binary):
+            return Binary(e.op, self.bind_variables(e.left, scope, kept), self.bind_variables(e.right, scope, kept), **loc)
+        if isinstance(e, Call):
+            return Call(e.function, tuple(self.bind_variables(a, scope, kept) for a in e.args), **loc)
+        return e
+
+    @functools.cached_property
+    def variable_bases(self) -> frozenset[str]:
+        """Base names of this module's variables (``x`` for ``x`` and ``x[i]``), declared anywhere in it."""
+        names = set()
+        for v in self.root.iter():
+            if isinstance(v.tag, str) and local_name(v) == "VariableComponent":
+                if v.get("Name"):
+                    names.add(v.get("Name"))
+                for t, ch in _elements(v):
+                    if t in _IDENTIFIERS and ch.get("Name"):
+                        names.add(ch.get("Name"))
+                        break
+        return frozenset(names)
 
     def expand_groups(self, name, nodes, groups, edges):
         """Transitions between simple nodes, group-node edges expanded (innermost source wins)."""

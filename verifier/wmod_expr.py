@@ -49,35 +49,35 @@ from .errors import ModelError
 from .xmlsafe import local_name
 
 __all__ = [
+    "ASSIGNMENTS",
+    "EXPRESSION_TAGS",
     "Atom",
-    "IntRange",
-    "EnumRange",
-    "Expr",
-    "IntConst",
+    "Binary",
+    "Call",
     "Const",
+    "EnumRange",
+    "EnumSet",
+    "Expr",
     "Ident",
     "Indexed",
+    "IntConst",
+    "IntRange",
     "Qualified",
-    "Unary",
-    "Binary",
-    "EnumSet",
-    "Call",
     "Scope",
-    "parse_expr",
-    "is_expression",
+    "Unary",
+    "closure",
     "evaluate",
     "evaluate_int",
     "evaluate_range",
-    "identifiers",
-    "substitute",
-    "closure",
-    "truth",
-    "index_name",
     "format_value",
+    "identifiers",
+    "index_name",
+    "is_expression",
     "java_div",
     "java_mod",
-    "EXPRESSION_TAGS",
-    "ASSIGNMENTS",
+    "parse_expr",
+    "substitute",
+    "truth",
 ]
 
 
@@ -337,13 +337,13 @@ class Scope:
 
     __slots__ = ("_names", "_parent", "atoms", "file")
 
-    def __init__(self, names: Mapping[str, object] | None = None, parent: "Scope | None" = None, *, file=None):
+    def __init__(self, names: Mapping[str, object] | None = None, parent: Scope | None = None, *, file=None):
         self._names = dict(names or {})
         self._parent = parent
         self.atoms: dict[str, Atom] = parent.atoms if parent is not None else {}
         self.file = file if file is not None or parent is None else parent.file
 
-    def child(self, names: Mapping[str, object]) -> "Scope":
+    def child(self, names: Mapping[str, object]) -> Scope:
         return Scope(names, self)
 
     def bind(self, name: str, value) -> None:
