@@ -447,3 +447,18 @@ def test_compiled_models_round_trip_through_the_writer():
         assert [a.name for a in again.components] == [a.name for a in m.components]
         assert all(a.same_as(b) for a, b in zip(m.components, again.components))
         assert np.array_equal(check_nonblocking(again.system).states, check_nonblocking(m.system).states)
+
+
+def test_efa_variables_declared_in_a_foreach_loop():
+    body = (
+        events(decl("go", ranges=(rng(1, ic(2)),)))
+        + f'<ComponentList><ForeachComponent Name="i">{rng(1, ic(2))}<ComponentList>'
+        + comp("PLANT", ix("p", si("i")), [node("s", True)], [edge("s", "s", ix("go", si("i")), guard=bexp("==", ix("c", si("i")), ic(0)), actions=bexp("=", ix("c", si("i")), ic(1)))])
+        + f'<VariableComponent>{ix("c", si("i"))}<VariableRange>{rng(0, ic(1))}</VariableRange>'
+        + f"<VariableInitial>{bexp('==', ix('c', si('i')), ic(0))}</VariableInitial></VariableComponent>"
+        + "</ComponentList></ForeachComponent></ComponentList>"
+    )
+    m = compile_text(body)
+    assert m.component_names() == ["p[1]", "p[2]", "c[1]", "c[2]"]
+    assert m["c[2]"].transition_list() == [("0", "go[2]", "1")]  # one copy: the event keeps its name
+    assert check_nonblocking(m.system).states == 4

@@ -906,13 +906,13 @@ class _ModuleCompiler:
             raise self.err("variable with an empty range", el, full)
 
         def holds(pred_el) -> np.ndarray:
-            pred = parse_expr(pred_el, self.path)
             out = np.zeros(len(values), dtype=bool)
-            for i, v in enumerate(values):
-                try:
-                    out[i] = truth(evaluate(pred, scope.child({name: v})))
-                except ModelError as exc:
-                    raise self.relocate(exc, pred_el, full) from None
+            try:
+                pred = self.bind_variables(parse_expr(pred_el, self.path), scope, set())
+                for i, v in enumerate(values):
+                    out[i] = truth(evaluate(pred, scope, lambda n, v=v: v if n == full else None))
+            except ModelError as exc:
+                raise self.relocate(exc, pred_el, full) from None
             return out
 
         initial = np.flatnonzero(holds(init[0]))
