@@ -287,6 +287,16 @@ def test_instances_with_parameter_bindings_match_waters(tmp_path):
     assert m1.marked.all()  # the global :accepting is not in the instance's alphabet
 
 
+def test_qualified_identifier_names_an_instance_event(tmp_path):
+    (tmp_path / "machine.wmod").write_bytes(module(MACHINE, "machine"))
+    qual = f'<QualifiedIdentifier>{ix("mach", ic(1))}{si("brk")}</QualifiedIdentifier>'
+    watch = comp("SPEC", "watch", [node("w", True)], [edge("w", "w", qual)])
+    i = FACTORY.rindex("</ComponentList>")
+    (tmp_path / "factory.wmod").write_bytes(module(FACTORY[:i] + watch + FACTORY[i:]))
+    m = read_wmod(tmp_path / "factory.wmod")
+    assert m["watch"].event_names == ("mach[1].brk",)  # as Waters 2019 compiles it
+
+
 def test_instance_errors(tmp_path):
     (tmp_path / "machine.wmod").write_bytes(module(MACHINE, "machine"))
     missing = FACTORY.replace(f'<ParameterBinding Name="start">{ix("start", si("j"))}</ParameterBinding>', "")
