@@ -1050,7 +1050,9 @@ class _Copy:
         """``e{x=1,y'=0,z={2,3},w'={0->1,1->1}}``: values read, written, allowed, updated."""
         parts = [f"{x}={_show(v)}" for x, v in self.reads.items()] + [f"{x}'={v}" for x, v in self.writes.items()]
         for x, pairs in self.rel.items():
-            if len(pairs) < len(vars_[x].values):
+            if len(pairs) == 1:
+                parts.append(f"{x}={next(iter(pairs))}")
+            elif len(pairs) < len(vars_[x].values):
                 parts.append(f"{x}={{{','.join(str(o) for o in pairs)}}}")
             news = set(pairs.values())
             if all(o == nv for o, nv in pairs.items()):
@@ -1131,7 +1133,7 @@ class _EFACompiler:
             observers.append((g.name, blocks))
         out: list[_Copy] = []
         for combo in itertools.product(*choices):
-            out += _merge(self.valuations(event, combo, gs, observers))
+            out += _merge(self.valuations(event, combo, gs, observers), self.vars)
         # names: e{reads,writes'}, numbered when equal; a single copy keeps the event's name
         if len(out) == 1:
             out[0].event = event
@@ -1350,7 +1352,7 @@ class _EFACompiler:
         return Automaton(v.name, ComponentKind.PLANT, tuple(events), states, v.initial, delta, marked, marks)
 
 
-def _merge(copies: list[_Copy]) -> list[_Copy]:
+def _merge(copies: list[_Copy], vars_: dict) -> list[_Copy]:
     """Merge copies that differ only in the values read into copies reading sets of values.
 
     Copies with the same writes and update relations are combined one
@@ -1380,7 +1382,12 @@ def _merge(copies: list[_Copy]) -> list[_Copy]:
             rows = [rest[:k] + (frozenset(vals),) + rest[k:] for rest, vals in merged.items()]
         first = cps[0]
         for r in rows:
-            reads = {x: (next(iter(v)) if len(v) == 1 else v) for x, v in zip(names, r)}
+            # a variable read for all its values and not written is not read at all
+            reads = {
+                x: (next(iter(v)) if len(v) == 1 else v)
+                for x, v in zip(names, r)
+                if len(v) < len(vars_[x].values) or x in first.writes
+            }
             out.append(_Copy(first.event, first.choice, reads, dict(first.writes), dict(first.rel), dict(first.observed)))
     return out
 
