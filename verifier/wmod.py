@@ -1,4 +1,4 @@
-"""Waters / Supremica module files (``.wmod``): reader and writer.
+"""Waters files: modules (``.wmod``) read and written, product DES files (``.wdes``) read.
 
 Format
 ------
@@ -18,18 +18,24 @@ its graph ``LabelBlock``; a proposition is in the alphabet when some node or
 the graph ``LabelBlock`` names it.  A component whose alphabet lacks
 ``:accepting`` has every state marked (likewise for every proposition).
 
-This module reads *flat* modules.  Parameterised constructs (ForeachComponent,
-IndexedIdentifier, ConstantAlias, Instance, GroupNode, ...) and extended
-finite automata (VariableComponent, GuardActionBlock) are refused with an
-:class:`~verifier.errors.UnsupportedError` naming the construct and its line;
-the Waters compatibility work extends the reader with a compiler for them.
+Reading
+    :func:`read_wmod` hands the parsed tree to the compiler,
+    :mod:`verifier.wmod_compile`, which also handles the parameterised
+    constructs (foreach, event arrays, constants, aliases, instances, group
+    nodes) and extended finite automata (variables, guards, actions); see its
+    design note and ``docs/waters.md``.  :func:`read_wdes` reads the Waters
+    product DES format (already compiled automata).
 
-The writer emits what Supremica's editor opens: declarations, components,
-nodes with a circle layout, and edges (one per source/target pair, with all
-their events in one label block).  Reading a written module gives automata
-equal to the ones written (:meth:`Automaton.same_as`), with the one
-normalisation that a component whose states are all marked is written without
-``:accepting`` in its alphabet.
+Writing
+    The writer emits what Supremica's editor opens: declarations, components,
+    nodes with a circle layout, and edges (one per source/target pair, with
+    all their events in one label block), every name written literally (a
+    compiled ``machine[1]`` becomes ``Name="machine[1]"``, which Waters reads
+    back as the same name).  Reading a written module gives automata equal to
+    the ones written (:meth:`Automaton.same_as`), with the one normalisation
+    that a component whose states are all marked is written without
+    ``:accepting`` in its alphabet.  Every model read, in any format, can be
+    written.
 """
 
 from __future__ import annotations
