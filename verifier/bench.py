@@ -257,17 +257,21 @@ def _faudes_buffer_check_result(n):
 
 
 def _waters_case(path):
+    """Conflict (nonblocking) check of every component, timed; then controllability, timed apart."""
     from .controllability import check_controllability
-    from .nonblocking import check_nonblocking
     from .io import read_model
+    from .nonblocking import check_nonblocking
 
     m = read_model(path)
+    t0 = time.monotonic()
     r = check_nonblocking(m.system)
+    t_nb = time.monotonic() - t0
     note = ""
     if m.specifications:
+        t1 = time.monotonic()
         c = check_controllability(m.plants, m.specifications)
-        note = f"controllable: {c.verdict.value}"
-    return r.states, r.transitions, r.verdict.value, note
+        note = f"controllable: {c.verdict.value} ({time.monotonic() - t1:.2f} s)"
+    return r.states, r.transitions, r.verdict.value, note, t_nb
 
 
 CASES = {
