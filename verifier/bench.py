@@ -295,6 +295,8 @@ def _child(name, arg, conn):
 
     fn, kind = CASES[name]
     try:
+        import scipy.sparse  # noqa: F401  (a one-time import, not part of any case's time)
+
         if kind == "model":
             arg = _read(arg)
         t0 = time.monotonic()
