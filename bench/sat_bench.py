@@ -11,10 +11,13 @@ freedom of plants || specifications) it measures
 
 * ``bmc``: incremental BMC to depth 50 (or to the first counterexample):
   the depth reached, seconds, clauses given to the solver;
+* ``bmc+L``: the same with the sub-product lemmas at every step (seconds
+  include computing the lemmas, also shown in ``lemmas (s)``);
 * ``ic3``: IC3 without strengthening lemmas;
-* ``ic3+L``: the sub-product lemmas (their own time in ``lemma s``) and IC3
-  with them; the frames, the learnt clauses and the size of the shrunk
-  invariant; the certificate is written and validated with the checker's
+* ``ic3+L``: IC3 with the lemmas (seconds include the lemmas); the frames (``depth``), the learnt clauses and the size of the
+  shrunk invariant (:func:`verifier.ic3.shrink_invariant`, for both IC3
+  rows); for ``ic3+L`` the certificate is written through
+  :func:`verifier.sat_engine.check_sat` and validated with the checker's
   backend (its time in ``check s``).
 
 Seconds are wall-clock on this machine (one core), encoding included.
@@ -35,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from verifier.bmc import check_bmc  # noqa: E402
 from verifier.certificate import validate  # noqa: E402
 from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas  # noqa: E402
-from verifier.ic3 import check_ic3  # noqa: E402
+from verifier.ic3 import check_ic3, shrink_invariant  # noqa: E402
 from verifier.sat_engine import check_sat  # noqa: E402
 from verifier.wmod import read_wmod  # noqa: E402
 
@@ -76,31 +79,47 @@ def bench_one(name: str, kind: str, depth: int, timeout: float) -> list[dict]:
     rows.append(dict(base, method="bmc", verdict=r.verdict.value, depth=r.depth, seconds=time.monotonic() - t + build, clauses=r.clauses))
 
     t = time.monotonic()
-    r = check_ic3(make_problem(kind, m.plants, m.specifications), lemmas=NO_LEMMAS, deadline=time.monotonic() + timeout)
-    rows.append(
-        dict(
-            base,
-            method="ic3",
-            verdict=r.verdict.value,
-            depth=r.depth,
-            seconds=time.monotonic() - t,
-            clauses=r.clauses,
-            learnt=r.stats.get("learnt"),
-            invariant=r.stats.get("invariant_clauses"),
-        )
+    pr = make_problem(kind, m.plants, m.specifications)
+    r = check_ic3(pr, lemmas=NO_LEMMAS, deadline=time.monotonic() + timeout)
+    row = dict(
+        base,
+        method="ic3",
+        verdict=r.verdict.value,
+        depth=r.depth,
+        seconds=time.monotonic() - t,
+        clauses=r.clauses,
+        learnt=r.stats.get("learnt"),
     )
+    if r.proof is not None:
+        row["invariant"] = len(shrink_invariant(pr, r.proof.cubes))
+    rows.append(row)
 
     t = time.monotonic()
     pr = make_problem(kind, m.plants, m.specifications)
     lem = subproduct_lemmas(pr.encoding)
     lemma_s = time.monotonic() - t
+    t = time.monotonic()
+    r = check_bmc(pr, depth=depth, deadline=time.monotonic() + timeout, lemmas=lem)
+    rows.append(
+        dict(
+            base,
+            method="bmc+L",
+            verdict=r.verdict.value,
+            depth=r.depth,
+            seconds=time.monotonic() - t + lemma_s,
+            lemma_seconds=lemma_s,
+            lemmas=len(lem),
+            clauses=r.clauses,
+        )
+    )
+    t = time.monotonic()
     r = check_ic3(pr, lemmas=lem, deadline=time.monotonic() + timeout)
     row = dict(
         base,
         method="ic3+L",
         verdict=r.verdict.value,
         depth=r.depth,
-        seconds=time.monotonic() - t,
+        seconds=time.monotonic() - t + lemma_s,
         lemma_seconds=lemma_s,
         lemmas=len(lem),
         clauses=r.clauses,

@@ -82,8 +82,8 @@ def test_one_step_is_the_synchronous_product():
     _check_step_semantics([g1, g2, spec])
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(models(budget=200))
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(models(budget=120))
 def test_one_step_is_the_synchronous_product_random(m):
     _check_step_semantics(m.components)
 

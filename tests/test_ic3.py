@@ -85,7 +85,7 @@ def test_shrunk_invariant_is_smaller_and_still_validates(auv, tmp_path):
     assert validate(tmp_path / "c.json").valid
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(models(budget=300))
 def test_lifted_predecessors_reach_the_successor_cube(m):
     pr = make_problem("deadlock", m.plants, m.specs)

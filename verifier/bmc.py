@@ -36,7 +36,7 @@ import time
 
 from pysat.solvers import Solver
 
-from .encoding import DEFAULT_SOLVER, EngineResult, Run, SafetyProblem, solve_until
+from .encoding import DEFAULT_SOLVER, NO_LEMMAS, EngineResult, Lemmas, Run, SafetyProblem, solve_until
 from .result import Verdict
 
 __all__ = ["Unrolling", "check_bmc"]
@@ -50,12 +50,18 @@ class Unrolling:
     problem : SafetyProblem
     solver : str
         A PySAT solver name that honours assumptions (never kissat).
+    lemmas : Lemmas
+        Invariants added at every time step (sub-product reachability): they
+        exclude no reachable state, so depths and counterexamples do not
+        change, but deep unsatisfiable bounds get much easier on models with
+        large supervisors (heuristic).
     """
 
-    def __init__(self, problem: SafetyProblem, *, solver: str = DEFAULT_SOLVER):
+    def __init__(self, problem: SafetyProblem, *, solver: str = DEFAULT_SOLVER, lemmas: Lemmas = NO_LEMMAS):
         self.problem = problem
         self.enc = problem.encoding
         self.solver = Solver(name=solver)
+        self.lemmas = tuple(lemmas.cubes)
         self.clauses = 0
         self.depth = 0  # time steps unrolled: states s_0..s_depth exist
         self._add(self.enc.constants())
@@ -81,6 +87,8 @@ class Unrolling:
             self._add(self.enc.step(self.depth))
             self._add(self.enc.valid(self.depth + 1))
             self.depth += 1
+            if self.lemmas:  # invariants: true in every reachable state (heuristic pruning)
+                self._add([self.enc.clause_lits(cb, self.depth) for cb in self.lemmas])
 
     def bad_at(self, k: int, deadline: float | None) -> Run | None | bool:
         """Look for a bad state at exactly depth ``k``.
@@ -121,6 +129,7 @@ def check_bmc(
     start: int = 0,
     deadline: float | None = None,
     solver: str = DEFAULT_SOLVER,
+    lemmas: Lemmas = NO_LEMMAS,
 ) -> EngineResult:
     """Search for a shortest run to a state violating ``problem.good``.
 
@@ -135,6 +144,8 @@ def check_bmc(
     deadline : float, optional
         A ``time.monotonic()`` value; past it the result is UNKNOWN.
     solver : str
+    lemmas : Lemmas
+        Invariants to add at every step (see :class:`Unrolling`).
 
     Returns
     -------
@@ -158,7 +169,7 @@ def check_bmc(
         raise ValueError("depth and start must be non-negative")
     t0 = time.monotonic()
     proved = start - 1
-    with Unrolling(problem, solver=solver) as u:
+    with Unrolling(problem, solver=solver, lemmas=lemmas) as u:
         for k in range(start, depth + 1):
             if deadline is not None and time.monotonic() >= deadline:
                 break

@@ -246,25 +246,33 @@ class EngineResult:
     stats: dict = field(default_factory=dict)
 
 
+#: Target duration of one conflict-budget slice of :func:`solve_until` (seconds).
+SLICE_SECONDS = 0.25
+
+
 def solve_until(solver, assumptions: Sequence[int], deadline: float | None) -> bool | None:
     """``solver.solve(assumptions)``, or ``None`` once ``deadline`` (monotonic) has passed.
 
     CaDiCaL in PySAT ignores :meth:`interrupt`, so the search runs in slices
-    of a conflict budget (doubling from 2,000 to 32,000 conflicts) and the
-    deadline is checked between slices (heuristic: a slice lasts well under a
-    second on these encodings).  Without a deadline the solver runs to the end.
+    of a conflict budget and the deadline is checked between slices.  The
+    budget adapts so that a slice lasts about :data:`SLICE_SECONDS`
+    (heuristic: the conflict rate varies by two orders of magnitude between
+    shallow and deep unrollings), so a deadline is overrun by a fraction of a
+    second.  Without a deadline the solver runs to the end.
     """
     if deadline is None:
         return solver.solve(assumptions=assumptions)
-    budget = 2000
+    budget = 1000
     while True:
-        if time.monotonic() >= deadline:
+        now = time.monotonic()
+        if now >= deadline:
             return None
         solver.conf_budget(budget)
         r = solver.solve_limited(assumptions=assumptions)
         if r is not None:
             return r
-        budget = min(budget * 2, 32000)
+        spent = max(time.monotonic() - now, 1e-3)
+        budget = int(min(max(budget * SLICE_SECONDS / spent, 100), 100_000))
 
 
 class Encoding:

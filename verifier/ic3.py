@@ -469,6 +469,8 @@ def shrink_invariant(
     with Solver(name=solver, bootstrap_with=base) as s:
         for v, cb in zip(sel, cubes):
             s.add_clause([-v] + enc.clause_lits(cb, 0))
+        if solve_until(s, [-p0], deadline) is False:  # the property alone is valid: nothing needed
+            return ()
         r = solve_until(s, sel + [-p0], deadline)
         if r is None or r:
             return cubes

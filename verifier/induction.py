@@ -127,7 +127,7 @@ def check_kinduction(
         add([enc.clause_lits(cb, t) for cb in lemma_cubes])
 
     try:
-        with Unrolling(problem, solver=solver) as base:
+        with Unrolling(problem, solver=solver, lemmas=lemmas) as base:
             add(enc.constants())
             add_state(0)
             p_prev = None

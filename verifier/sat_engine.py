@@ -167,6 +167,9 @@ class SatOptions:
         Largest product of component sizes of a group.
     lemma_budget : float or None
         Seconds at most spent on lemmas (the groups explored so far are kept).
+    bmc_lemmas : bool
+        Add the lemmas to BMC's unrolling too (they never change its answers;
+        deep unsatisfiable bounds get faster on models with big supervisors).
     simple_path : bool
         Simple-path constraints in k-induction.
     auto_bmc_depth : int
@@ -185,6 +188,7 @@ class SatOptions:
     lemma_group: int = 3
     lemma_product: int = 4096
     lemma_budget: float | None = 20.0
+    bmc_lemmas: bool = True
     simple_path: bool = True
     auto_bmc_depth: int = 10
     mic_attempts: int = 3
@@ -216,20 +220,25 @@ def _lemmas(problem: SafetyProblem, opts: SatOptions, deadline) -> Lemmas:
     )
 
 
-def _run_bmc(problem, opts, deadline) -> EngineResult:
-    return check_bmc(problem, depth=opts.depth, deadline=deadline, solver=opts.solver)
+def _run_bmc(problem, opts, deadline, lem=None) -> EngineResult:
+    if lem is None:
+        lem = _lemmas(problem, opts, deadline) if opts.bmc_lemmas else NO_LEMMAS
+    r = check_bmc(problem, depth=opts.depth, deadline=deadline, solver=opts.solver, lemmas=lem)
+    return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
 
-def _run_kind(problem, opts, deadline) -> EngineResult:
-    lem = _lemmas(problem, opts, deadline)
+def _run_kind(problem, opts, deadline, lem=None) -> EngineResult:
+    if lem is None:
+        lem = _lemmas(problem, opts, deadline)
     r = check_kinduction(
         problem, max_k=max(opts.depth, 1), lemmas=lem, simple_path=opts.simple_path, deadline=deadline, solver=opts.solver
     )
     return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
 
-def _run_ic3(problem, opts, deadline) -> EngineResult:
-    lem = _lemmas(problem, opts, deadline)
+def _run_ic3(problem, opts, deadline, lem=None) -> EngineResult:
+    if lem is None:
+        lem = _lemmas(problem, opts, deadline)
     r = check_ic3(
         problem,
         lemmas=lem,
@@ -243,17 +252,18 @@ def _run_ic3(problem, opts, deadline) -> EngineResult:
 
 def _run_auto(problem, opts, deadline) -> EngineResult:
     t0 = time.monotonic()
+    lem = _lemmas(problem, opts, deadline)
+    blem = lem if opts.bmc_lemmas else NO_LEMMAS
     d0 = min(opts.auto_bmc_depth, opts.depth)
-    b = check_bmc(problem, depth=d0, deadline=deadline, solver=opts.solver)
+    b = check_bmc(problem, depth=d0, deadline=deadline, solver=opts.solver, lemmas=blem)
     clauses = b.clauses
-    if b.verdict is Verdict.FAIL:
-        return replace(b, method="auto:bmc", seconds=time.monotonic() - t0)
-    if b.depth < d0:  # timeout during BMC
-        return replace(b, method="auto:bmc", seconds=time.monotonic() - t0)
-    r = _run_ic3(problem, opts, deadline)
+    lstats = {"lemmas": len(lem), "lemma_seconds": round(lem.seconds, 4)}
+    if b.verdict is Verdict.FAIL or b.depth < d0:  # a counterexample, or a timeout during BMC
+        return replace(b, method="auto:bmc", seconds=time.monotonic() - t0, stats=dict(b.stats, **lstats))
+    r = _run_ic3(problem, opts, deadline, lem)
     clauses += r.clauses
     if r.verdict is Verdict.FAIL and len(r.run) > d0 + 1:
-        s = check_bmc(problem, depth=len(r.run) - 1, start=d0 + 1, deadline=deadline, solver=opts.solver)
+        s = check_bmc(problem, depth=len(r.run) - 1, start=d0 + 1, deadline=deadline, solver=opts.solver, lemmas=blem)
         clauses += s.clauses
         if s.verdict is Verdict.FAIL:
             stats = dict(r.stats, shortest=True, ic3_length=len(r.run))
