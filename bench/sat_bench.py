@@ -35,12 +35,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from verifier.bmc import check_bmc  # noqa: E402
-from verifier.certificate import validate  # noqa: E402
-from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas  # noqa: E402
-from verifier.ic3 import check_ic3, shrink_invariant  # noqa: E402
-from verifier.sat_engine import check_sat  # noqa: E402
-from verifier.wmod import read_wmod  # noqa: E402
+from verifier.bmc import check_bmc
+from verifier.certificate import validate
+from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas
+from verifier.errors import VerifierError
+from verifier.ic3 import check_ic3, shrink_invariant
+from verifier.sat_engine import check_sat
+from verifier.wmod import read_wmod
 
 WATERS = ROOT.parent / "shared" / "benchmarks" / "waters"
 DEFAULT = [
@@ -163,7 +164,7 @@ def main(argv=None) -> int:
         for kind in args.properties:
             try:
                 got = bench_one(name, kind, args.depth, args.timeout)
-            except Exception as exc:  # a model the reader cannot read yet: report and go on
+            except VerifierError as exc:  # a model the reader cannot read: report and go on
                 print(f"{name} {kind}: {type(exc).__name__}: {exc}", file=sys.stderr)
                 continue
             rows.extend(got)

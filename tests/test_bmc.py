@@ -5,7 +5,9 @@ from __future__ import annotations
 import time
 
 import pytest
+from conftest import SHARED
 from hypothesis import HealthCheck, given, settings
+from strategies import models, predicates, render
 
 from verifier.automaton import Automaton, ComponentKind, Event, EventKind
 from verifier.bmc import Unrolling, check_bmc
@@ -17,9 +19,6 @@ from verifier.result import Verdict
 from verifier.sat_engine import check_sat
 from verifier.trace import check_counterexample
 from verifier.wmod import read_wmod
-
-from conftest import SHARED
-from strategies import models, predicates, render
 
 C, U = EventKind.CONTROLLABLE, EventKind.UNCONTROLLABLE
 WATERS = SHARED / "benchmarks" / "waters"

@@ -8,16 +8,21 @@ import shutil
 
 import pytest
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings, strategies as st
+from conftest import AUV
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from strategies import models, predicates, render
 
-from verifier.certificate import CertificateError, checker_solver, load_certificate, validate
+from verifier.certificate import (
+    CertificateError,
+    checker_solver,
+    load_certificate,
+    validate,
+)
 from verifier.cli import main
 from verifier.encoding import make_problem
 from verifier.result import Verdict
 from verifier.sat_engine import SatOptions, check_sat
-
-from conftest import AUV
-from strategies import models, predicates, render
 
 AUV_INVARIANT = "not (G_md == R and G_m == R)"
 

@@ -6,15 +6,17 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from pysat.solvers import Solver
+from strategies import models
 
 from verifier.automaton import Automaton, ComponentKind, Event, EventKind
 from verifier.encoding import (
-    PAIRWISE_MAX,
-    Encoding,
     F_FALSE,
     F_TRUE,
+    PAIRWISE_MAX,
+    Encoding,
     PropertyKind,
     f_and,
     f_atom,
@@ -28,8 +30,6 @@ from verifier.encoding import (
 from verifier.errors import ModelError
 from verifier.explore import explore
 from verifier.product import SyncProduct
-
-from strategies import models
 
 C, U = EventKind.CONTROLLABLE, EventKind.UNCONTROLLABLE
 a_, b_, u_ = Event("a", C), Event("b", C), Event("u", U)

@@ -5,21 +5,21 @@ from __future__ import annotations
 import itertools
 import time
 
-from hypothesis import HealthCheck, given, settings, strategies as st
+from conftest import AUV, SHARED
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from strategies import models, predicates, render
 
 from verifier.automaton import Automaton, ComponentKind, Event, EventKind
 from verifier.certificate import validate
 from verifier.controllability import check_controllability
-from verifier.encoding import NO_LEMMAS, PropertyKind, make_problem, subproduct_lemmas
+from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas
 from verifier.ic3 import IC3, check_ic3, shrink_invariant
 from verifier.invariant import check_invariant
 from verifier.result import Verdict
 from verifier.sat_engine import SatOptions, check_sat
 from verifier.trace import check_counterexample
 from verifier.wmod import read_wmod
-
-from conftest import AUV, SHARED
-from strategies import models, predicates, render
 
 C, U = EventKind.CONTROLLABLE, EventKind.UNCONTROLLABLE
 AUV_INVARIANT = "not (G_md == R and G_m == R)"

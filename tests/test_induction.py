@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import pytest
+from pysat.solvers import Solver
 
 from verifier.automaton import Automaton, ComponentKind, Event, EventKind
 from verifier.certificate import validate
-from verifier.encoding import NO_LEMMAS, Encoding, PropertyKind, make_problem, subproduct_lemmas
+from verifier.encoding import (
+    NO_LEMMAS,
+    Encoding,
+    PropertyKind,
+    make_problem,
+    subproduct_lemmas,
+)
 from verifier.induction import check_kinduction, simple_path_clauses
 from verifier.result import Verdict
 from verifier.sat_engine import SatOptions, check_sat
 from verifier.trace import check_counterexample
-
-from pysat.solvers import Solver
 
 C = EventKind.CONTROLLABLE
 AUV_INVARIANT = "not (G_md == R and G_m == R)"

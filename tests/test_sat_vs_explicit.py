@@ -20,7 +20,10 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from conftest import AUV, SHARED
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from strategies import models, predicates, render
 
 from verifier.certificate import validate
 from verifier.controllability import check_controllability
@@ -35,9 +38,6 @@ from verifier.result import Verdict
 from verifier.sat_engine import check_sat
 from verifier.trace import check_counterexample
 from verifier.wmod import read_wmod
-
-from conftest import AUV, SHARED
-from strategies import models, predicates, render
 
 WATERS = SHARED / "benchmarks" / "waters"
 

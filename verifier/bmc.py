@@ -36,7 +36,15 @@ import time
 
 from pysat.solvers import Solver
 
-from .encoding import DEFAULT_SOLVER, NO_LEMMAS, EngineResult, Lemmas, Run, SafetyProblem, solve_until
+from .encoding import (
+    DEFAULT_SOLVER,
+    NO_LEMMAS,
+    EngineResult,
+    Lemmas,
+    Run,
+    SafetyProblem,
+    solve_until,
+)
 from .result import Verdict
 
 __all__ = ["Unrolling", "check_bmc"]
@@ -68,7 +76,7 @@ class Unrolling:
         self._add(self.enc.initial(0))
         self._add(self.enc.valid(0))
 
-    def __enter__(self) -> "Unrolling":
+    def __enter__(self) -> Unrolling:
         return self
 
     def __exit__(self, *exc) -> None:

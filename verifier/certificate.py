@@ -47,7 +47,7 @@ import hashlib
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from pysat.formula import IDPool
@@ -63,10 +63,10 @@ __all__ = [
     "Check",
     "Validation",
     "certificate_dict",
-    "write_certificate",
+    "checker_solver",
     "load_certificate",
     "validate",
-    "checker_solver",
+    "write_certificate",
 ]
 
 FORMAT = "verifier-certificate"

@@ -67,7 +67,6 @@ from pysat.solvers import Solver
 from .encoding import (
     DEFAULT_SOLVER,
     NO_LEMMAS,
-    Atom,
     EngineResult,
     Lemmas,
     Proof,
@@ -85,7 +84,7 @@ class _Obligation:
     cube: frozenset
     level: int
     depth: int
-    succ: "_Obligation | None"  # the obligation this state leads to
+    succ: _Obligation | None  # the obligation this state leads to
     event: int | None  # the event from this state into succ's cube
 
 

@@ -82,16 +82,16 @@ from .induction import check_kinduction
 from .result import Result, Verdict
 
 __all__ = [
-    "Method",
-    "CheckKind",
-    "SatOptions",
     "ENGINES",
     "SUPPORTED_SOLVERS",
+    "CheckKind",
+    "Method",
     "SatEngineError",
+    "SatOptions",
     "UnknownMethodError",
     "UnsupportedSolverError",
-    "methods",
     "check_sat",
+    "methods",
     "run_method",
 ]
 
