@@ -30,7 +30,6 @@ BENCH = ROOT.parent / "shared" / "benchmarks" / "waters"
 REFERENCE = json.loads((ROOT / "tests" / "data" / "waters_reference.json").read_text())["models"]
 MODELS = sorted(str(p.relative_to(BENCH).with_suffix("")) for p in BENCH.rglob("*.wmod"))
 FAST_STATES = 120_000
-SLOW_LOADS = {m for m in MODELS if m.startswith(("profisafe/profisafe_i5", "profisafe/profisafe_i6"))}
 
 # Models the reader refuses, with the reason.  None at present: every module of
 # the collection compiles (EFA included); a future model using, say, a
@@ -77,7 +76,7 @@ def test_the_collection_and_its_tables_are_present():
     assert set(REFERENCE) <= set(MODELS)
 
 
-@pytest.mark.parametrize("model", [pytest.param(m, marks=slow_if(m in SLOW_LOADS)) for m in MODELS])
+@pytest.mark.parametrize("model", MODELS)
 def test_every_benchmark_loads_or_is_refused_clearly(model):
     if model in UNSUPPORTED:
         with pytest.raises(UnsupportedError) as exc:
@@ -103,7 +102,7 @@ def test_figures_match_expected_md(model):
 MEASURED = sorted(m for m, e in REFERENCE.items() if "nonblocking" in e)
 
 
-@pytest.mark.parametrize("model", [pytest.param(m, marks=slow_if(REFERENCE[m]["states"] > FAST_STATES or m in SLOW_LOADS)) for m in MEASURED])
+@pytest.mark.parametrize("model", [pytest.param(m, marks=slow_if(REFERENCE[m]["states"] > FAST_STATES)) for m in MEASURED])
 def test_figures_match_waters(model):
     ref = REFERENCE[model]
     assert figures(model) == (ref["states"], ref["nonblocking"], ref["controllable"])
@@ -112,7 +111,7 @@ def test_figures_match_waters(model):
 COMPILED = sorted(m for m, e in REFERENCE.items() if "compiled" in e)
 
 
-@pytest.mark.parametrize("model", [pytest.param(m, marks=slow_if(m in SLOW_LOADS)) for m in COMPILED])
+@pytest.mark.parametrize("model", COMPILED)
 def test_compiled_names_and_sizes_match_the_waters_compiler(model):
     """Component names (``machine[1]``, ``mach[2].m`` ...), kinds, sizes and event names as Waters compiles them."""
     want = REFERENCE[model]["compiled"]
