@@ -326,7 +326,11 @@ def run_case(name: str, arg, *, suite: str, label: str | None = None, timeout: f
         p.kill()
         p.join()
         return Measurement(suite, case, tool, None, None, "timeout", timeout or 0.0, 0, "timed out")
-    status, states, transitions, verdict, dt, peak, note = parent.recv()
+    try:
+        status, states, transitions, verdict, dt, peak, note = parent.recv()
+    except EOFError:  # the child died (killed by the kernel, or could not start)
+        p.join()
+        return Measurement(suite, case, tool, None, None, "error", 0.0, 0, f"the benchmark process ended with code {p.exitcode}")
     p.join()
     if status == "error":
         return Measurement(suite, case, tool, None, None, "error", 0.0, 0, note)
