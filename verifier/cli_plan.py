@@ -13,7 +13,9 @@ input (a malformed mission or consumption file raises
 The JSON document (``--json``) has the keys ``order`` (phase numbers),
 ``cost``, ``legs`` (``from``, ``to``, ``cost``, and ``energy`` when
 replanning), ``optimal``, ``tasks`` and ``events``; ``--all`` adds ``all``
-(every order with its Table 6.3 cells), replanning adds ``replan``.
+(every order with its Table 6.3 cells), replanning adds ``replan``, ``--check
+MODEL`` adds ``feasibility`` (:mod:`verifier.feasibility`; exit 1 when the plan
+cannot be executed).
 """
 
 from __future__ import annotations
@@ -100,8 +102,12 @@ def _parse_done(text: str | None):
               help="Phases already flown (default: those before the current one in the optimal plan).")
 @click.option("--consumption", type=click.Path(dir_okay=False), default=None, metavar="FILE",
               help="Consumption parameters (TOML) for replanning; default: built-in values.")
+@click.option("--check", "check_model", type=click.Path(dir_okay=False), default=None, metavar="MODEL",
+              help="Check that the plants and specifications of MODEL can execute the plan's events (exit 1 if not).")
+@click.option("--environment", type=click.Choice(["vehicle", "free"]), default="vehicle", show_default=True,
+              help="With --check: when the depth readings may occur (see verifier.feasibility).")
 def plan_command(mission, as_json, every, show_events, weights, include_phases, battery, resume, done,
-                 consumption):
+                 consumption, check_model, environment):
     """Plan the order of a mission's phases (optimal), or replan with the battery left.
 
     Prints the order, every leg's cost and the total; with --battery, the
@@ -146,12 +152,28 @@ def plan_command(mission, as_json, every, show_events, weights, include_phases, 
                            "optimal": q.optimal} for q in all_orders(m, cost)]
     doc["tasks"] = [_task_json(i, t) for i, t in enumerate(tasks)]
     doc["events"] = [_event_json(e) for e in events]
+    feas = None
+    if check_model is not None:
+        from .feasibility import check_plan
+        from .io import read_model
+
+        model = read_model(check_model)
+        feas = check_plan(model.system, [e.name for e in events], environment=environment)
+        doc["feasibility"] = {"model": str(check_model), **feas.to_json()}
+        if not feas.feasible:
+            doc["feasibility"]["task"] = events[feas.step - 1].task
 
     if as_json:
         click.echo(json.dumps(doc, indent=2))
     else:
         _print_text(m, doc, tasks, events, show_events)
+        if feas is not None:
+            click.echo(feas.message())
+            for b in feas.blocked:
+                click.echo("  tried from: " + ", ".join(f"{k}={v}" for k, v in b.state.items() if not k.startswith("E_")))
     if replanning and not doc["replan"]["feasible"]:
+        raise SystemExit(EXIT_FAIL)
+    if feas is not None and not feas.feasible:
         raise SystemExit(EXIT_FAIL)
 
 
