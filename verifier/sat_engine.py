@@ -168,8 +168,10 @@ class SatOptions:
     lemma_budget : float or None
         Seconds at most spent on lemmas (the groups explored so far are kept).
     bmc_lemmas : bool
-        Add the lemmas to BMC's unrolling too (they never change its answers;
-        deep unsatisfiable bounds get faster on models with big supervisors).
+        Add the lemmas to BMC's unrolling too.  They never change an answer;
+        measured (docs/sat.md) they make deep unsatisfiable bounds 40 times
+        faster on ``simple/ipc_lswitch_sup`` and 6 times slower on the dining
+        philosophers' deadlock, so they are off by default (heuristic).
     simple_path : bool
         Simple-path constraints in k-induction.
     auto_bmc_depth : int
@@ -188,7 +190,7 @@ class SatOptions:
     lemma_group: int = 3
     lemma_product: int = 4096
     lemma_budget: float | None = 20.0
-    bmc_lemmas: bool = True
+    bmc_lemmas: bool = False
     simple_path: bool = True
     auto_bmc_depth: int = 10
     mic_attempts: int = 3
@@ -252,14 +254,15 @@ def _run_ic3(problem, opts, deadline, lem=None) -> EngineResult:
 
 def _run_auto(problem, opts, deadline) -> EngineResult:
     t0 = time.monotonic()
-    lem = _lemmas(problem, opts, deadline)
+    lem = _lemmas(problem, opts, deadline) if opts.bmc_lemmas else None
     blem = lem if opts.bmc_lemmas else NO_LEMMAS
     d0 = min(opts.auto_bmc_depth, opts.depth)
     b = check_bmc(problem, depth=d0, deadline=deadline, solver=opts.solver, lemmas=blem)
     clauses = b.clauses
-    lstats = {"lemmas": len(lem), "lemma_seconds": round(lem.seconds, 4)}
     if b.verdict is Verdict.FAIL or b.depth < d0:  # a counterexample, or a timeout during BMC
-        return replace(b, method="auto:bmc", seconds=time.monotonic() - t0, stats=dict(b.stats, **lstats))
+        return replace(b, method="auto:bmc", seconds=time.monotonic() - t0, stats=dict(b.stats, lemmas=len(blem)))
+    if lem is None:
+        lem = _lemmas(problem, opts, deadline)
     r = _run_ic3(problem, opts, deadline, lem)
     clauses += r.clauses
     if r.verdict is Verdict.FAIL and len(r.run) > d0 + 1:
