@@ -4,7 +4,8 @@ Idea
 ----
 A *certificate* (``certificate.json``, format ``verifier-check-certificate``)
 records what a run of the checks of a property file established: the
-SHA-256 of every input file (the property file, every model), the tool
+SHA-256 of every input file (the property file, every model, and the policy
+and mission files of mission checks), the tool
 version, every check's specification, verdict and figures (states,
 transitions), its counterexample and, for checks decided by the SAT engine,
 its proof certificate (:mod:`verifier.certificate`, copied next to the
@@ -28,7 +29,12 @@ the checks, then compares with the baseline certificate:
   the current file: a witness string in L or Lm, either direction), are
   changes: not certified unless ``accept``;
 * figures that changed (states, transitions) and models that changed
-  without changing behaviour are reported only.
+  without changing behaviour are reported only;
+* for mission checks, when the model, policy, mission or setup options differ
+  from the certified copies (``inputs/<file>``), the two joint systems
+  plants || supervisors || manager are compared
+  (:func:`verifier.mission_diff.diff_joint`, witnesses replayed by the
+  reference simulator): a behaviour change there counts like a model's.
 
 *Audit* (:func:`audit`, ``verifier certificate audit``) re-validates a
 certificate without trusting it: the copies' hashes, every counterexample
@@ -129,7 +135,9 @@ def build_certificate(doc: Mapping[str, Any], outcomes: Sequence[Any], cert_path
     base = cert_path.parent
     props = Path(doc["properties"])
     models: dict[str, dict] = {}
+    inputs: dict[str, dict] = {}
     used_copy_names: set[str] = set()
+    used_input_names: set[str] = set()
     checks = []
     by_name = {c["name"]: c for c in doc["checks"]}
     for o in outcomes:
@@ -148,6 +156,22 @@ def build_certificate(doc: Mapping[str, Any], outcomes: Sequence[Any], cert_path
             models[mkey] = entry
         c = dict(by_name[sp.name])
         c["model"] = models[mkey]["path"]
+        files = {}
+        for role, fp in sp.input_files().items():
+            ikey = str(fp)
+            if ikey not in inputs:
+                name = fp.name
+                if name in used_input_names:
+                    name = f"{len(inputs)}-{name}"
+                used_input_names.add(name)
+                try:
+                    sha = sha256_file(fp)
+                except OSError:
+                    sha = None
+                inputs[ikey] = {"path": _rel(fp, base), "copy": f"inputs/{name}", "role": role, "sha256": sha}
+            files[role] = inputs[ikey]["path"]
+        if files:
+            c["inputs"] = files
         c["spec"] = {
             "kind": sp.kind,
             "options": dict(sp.options),
@@ -171,6 +195,7 @@ def build_certificate(doc: Mapping[str, Any], outcomes: Sequence[Any], cert_path
         "tool": {"name": "verifier", "version": __version__, "python": platform.python_version()},
         "properties": {"path": _rel(props, base), "sha256": sha256_file(props) if props.is_file() else None},
         "models": list(models.values()),
+        "inputs": list(inputs.values()),
         "checks": checks,
         "proofs_note": (
             "checks decided by the SAT engine carry their proof certificate (verifier.certificate "
@@ -191,7 +216,7 @@ def write_baseline(cert: dict, cert_path: str | Path) -> Path:
     cert_path = Path(cert_path)
     base = cert_path.parent
     base.mkdir(parents=True, exist_ok=True)
-    for m in cert["models"]:
+    for m in list(cert["models"]) + list(cert.get("inputs", [])):
         src = base / m["path"]
         if m.get("sha256") and sha256_file(src) != m["sha256"]:
             raise CertificateFileError(f"{src}: changed while it was being certified")
@@ -234,6 +259,11 @@ def load_baseline(path: str | Path) -> dict:
     for m in cert["models"]:
         if not isinstance(m, dict) or not {"path", "copy", "sha256"} <= set(m):
             raise CertificateFileError(f"{path}: a model entry needs 'path', 'copy' and 'sha256'")
+    if not isinstance(cert.get("inputs", []), list):
+        raise CertificateFileError(f"{path}: malformed 'inputs'")
+    for m in cert.get("inputs", []):
+        if not isinstance(m, dict) or not {"path", "copy", "sha256"} <= set(m):
+            raise CertificateFileError(f"{path}: an input entry needs 'path', 'copy' and 'sha256'")
     for c in cert["checks"]:
         if not isinstance(c, dict) or not {"name", "kind", "verdict", "model"} <= set(c):
             raise CertificateFileError(f"{path}: a check entry needs 'name', 'kind', 'verdict' and 'model'")
@@ -269,6 +299,10 @@ class ModelChange:
     identical: bool
     diff: Any = None  # verifier.diff.ModelDiff
     note: str = ""
+    #: ``model`` (a model file's closed loop) or ``joint`` (a mission setup's joint system)
+    kind: str = "model"
+    #: for printing witnesses: (old automata, new automata) of the compared systems
+    loops: Any = field(default=None, compare=False, repr=False)
 
     @property
     def behaviour_changed(self) -> bool:
@@ -276,6 +310,7 @@ class ModelChange:
 
     def to_json(self) -> dict[str, Any]:
         return {
+            "kind": self.kind,
             "path": self.path,
             "baseline_copy": self.baseline_copy,
             "identical": self.identical,
@@ -321,7 +356,8 @@ class Comparison:
             for c in self.removed:
                 out.append(f"check '{c.name}' is gone (use --accept if intended)")
             for m in self.behaviour_changes:
-                out.append(f"the closed-loop behaviour of {m.diff.new} changed (use --accept if intended): {m.diff.summary}")
+                what = "the behaviour" if m.kind == "joint" else "the closed-loop behaviour"
+                out.append(f"{what} of {m.diff.new} changed (use --accept if intended): {m.diff.summary}")
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -433,11 +469,85 @@ def compare(
             new_label=_display(cur_file),
         )
         models.append(ModelChange(cm["path"], bm["copy"], False, d, note))
+    models.extend(_joint_changes(baseline, bdir, current, cdir, limits or NO_LIMITS, progress))
+    for bi in baseline.get("inputs", []):
+        ci = next((i for i in current.get("inputs", []) if i["path"] == bi["path"]), None)
+        if ci is not None and ci["sha256"] != bi["sha256"]:
+            notes.append(f"input {_display(cdir / bi['path'])} ({bi.get('role', 'file')}) changed since the baseline")
     if baseline.get("tool", {}).get("version") != __version__:
         notes.append(f"baseline made by verifier {baseline.get('tool', {}).get('version')}, this is {__version__}")
     if baseline.get("properties", {}).get("sha256") != current.get("properties", {}).get("sha256"):
         notes.append("the property file changed since the baseline")
     return Comparison(tuple(checks), tuple(models), accept, tuple(notes))
+
+
+#: Check options that change a mission setup (besides the model, policy and mission files).
+SETUP_OPTIONS = ("order", "supervisors", "plants", "specs")
+
+
+def _setup_of(cert: dict, cdir: Path, c: Mapping[str, Any], *, copies: bool, what: str):
+    """``(model, policy, mission)`` paths, their hashes and the setup options of mission check ``c``.
+
+    ``copies``: the certified copies (hashes verified) instead of the recorded paths.
+    None when ``c`` is not a mission check with recorded inputs.
+    """
+    files = c.get("inputs") or {}
+    if "policy" not in files or "mission" not in files:
+        return None
+    ins = {i["path"]: i for i in cert.get("inputs", [])}
+    mods = {m["path"]: m for m in cert["models"]}
+    entries = [mods.get(c["model"]), ins.get(files["policy"]), ins.get(files["mission"])]
+    if any(e is None for e in entries):
+        raise CertificateFileError(f"{what}: check '{c['name']}' names an input that is not recorded")
+    key = "copy" if copies else "path"
+    paths = tuple(cdir / e[key] for e in entries)
+    if copies:
+        for e, p in zip(entries, paths):
+            if not p.is_file():
+                raise CertificateFileError(f"{what}: the certified copy {e['copy']} is missing")
+            if sha256_file(p) != e["sha256"]:
+                raise CertificateFileError(f"{what}: the certified copy {e['copy']} does not have its recorded SHA-256")
+    opts = (c.get("spec") or {}).get("options", {})
+    setup_opts = tuple((k, json.dumps(opts.get(k), sort_keys=True)) for k in SETUP_OPTIONS)
+    return paths, tuple(e["sha256"] for e in entries), setup_opts, tuple(_display(p) for p in paths)
+
+
+def _joint_changes(baseline, bdir: Path, current, cdir: Path, limits, progress) -> list[ModelChange]:
+    """The joint systems (plants || supervisors || manager) of the mission checks, compared pairwise by check name."""
+    old = {c["name"]: c for c in baseline["checks"]}
+    seen = set()
+    out = []
+    for c in current["checks"]:
+        o = old.get(c["name"])
+        if o is None:
+            continue
+        new_side = _setup_of(current, cdir, c, copies=False, what="this run")
+        old_side = _setup_of(baseline, bdir, o, copies=True, what="the baseline")
+        if new_side is None or old_side is None:
+            continue
+        key = (old_side[0], new_side[0], old_side[2], new_side[2])
+        if key in seen:
+            continue
+        seen.add(key)
+        label = f"the joint system of {new_side[3][1]} on {new_side[3][2]}"
+        copies = ", ".join(old_side[3])
+        if old_side[1] == new_side[1] and old_side[2] == new_side[2]:
+            out.append(ModelChange(label, copies, True, None, "", kind="joint"))
+            continue
+        from .mission_diff import JointSide, diff_joint
+
+        opts_old = {k: json.loads(v) for k, v in old_side[2] if v != "null"}
+        opts_new = {k: json.loads(v) for k, v in new_side[2] if v != "null"}
+        d, ao, an = diff_joint(
+            JointSide(*old_side[0], opts_old, f"the certified copies ({copies})"),
+            JointSide(*new_side[0], opts_new, label),
+            limits=limits, progress=progress,
+        )
+        changed = [r for r, a, b in zip(("model", "policy", "mission"), old_side[1], new_side[1]) if a != b]
+        if old_side[2] != new_side[2]:
+            changed.append("setup options")
+        out.append(ModelChange(label, copies, False, d, "changed: " + ", ".join(changed), kind="joint", loops=(ao, an)))
+    return out
 
 
 # -- audit ------------------------------------------------------------------------------------------
@@ -564,6 +674,22 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
         if cur.is_file():
             same = sha256_file(cur) == m["sha256"]
             items.append(AuditItem(f"input {m['path']}", "note", "unchanged since certification" if same else "changed since certification (run verifier certify)"))
+    inputs = {}
+    for m in cert.get("inputs", []):
+        copy = base / m["copy"]
+        if not copy.is_file():
+            items.append(AuditItem(f"input {m['copy']}", "failed", "the certified copy is missing"))
+            continue
+        sha = sha256_file(copy)
+        if sha != m["sha256"]:
+            items.append(AuditItem(f"input {m['copy']}", "failed", f"SHA-256 {sha[:16]}... differs from the recorded {str(m['sha256'])[:16]}..."))
+            continue
+        items.append(AuditItem(f"input {m['copy']}", "ok", f"SHA-256 {sha[:16]}... as recorded ({m.get('role', 'file')})"))
+        inputs[m["path"]] = copy
+        cur = base / m["path"]
+        if cur.is_file():
+            same = sha256_file(cur) == m["sha256"]
+            items.append(AuditItem(f"input {m['path']}", "note", "unchanged since certification" if same else "changed since certification (run verifier certify)"))
     props = cert["properties"]
     pfile = base / str(props.get("path", ""))
     if pfile.is_file() and props.get("sha256"):
@@ -573,7 +699,9 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
         v = c["verdict"]
         if v == "fail" and not c.get("counterexample") and not c.get("reason"):
             items.append(AuditItem(f"check {c['name']}", "failed", "a failing check with neither counterexample nor reason"))
-        if c.get("counterexample"):
+        if c.get("counterexample") and c.get("inputs"):
+            items.append(_mission_replay_item(c, copies, inputs))
+        elif c.get("counterexample"):
             if c["model"] not in copies:
                 items.append(AuditItem(f"counterexample {c['name']}", "failed", "its model is not among the certified copies"))
             else:
@@ -582,8 +710,32 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
         if proof:
             items.append(_proof_item(c, proof, base, copies, solver))
     if rerun:
-        items += _rerun_items(cert, copies)
+        items += _rerun_items(cert, copies, inputs)
     return Audit(str(path), tuple(items))
+
+
+def _mission_replay_item(c, copies, inputs) -> AuditItem:
+    """A mission counterexample replayed by the reference simulator on the certified copies."""
+    from .simulator import build_simulator
+
+    name = f"counterexample {c['name']}"
+    cex = c["counterexample"]
+    files = c["inputs"]
+    setup, claim = cex.get("setup") or {}, cex.get("claim")
+    if c["model"] not in copies or files.get("policy") not in inputs or files.get("mission") not in inputs:
+        return AuditItem(name, "failed", "its model, policy or mission is not among the certified copies")
+    if not claim or not isinstance(cex.get("steps"), list):
+        return AuditItem(name, "failed", "a mission counterexample without its claim or steps")
+    if setup.get("supervisors", "specs") != "specs" or setup.get("plants") or setup.get("specs"):
+        return AuditItem(name, "skipped", "the simulator replays setups with the model's specifications as supervisors only")
+    try:
+        order = tuple(int(x) for x in str(setup.get("order", "")).split(",") if x) or None
+        sim = build_simulator(copies[c["model"]][0], inputs[files["policy"]], inputs[files["mission"]],
+                              order=order, nominal=tuple(setup.get("nominal", ())))
+        conf = sim.confirm(cex["steps"], claim, initial=cex.get("initial"))
+    except (VerifierError, ValueError, KeyError, TypeError) as exc:
+        return AuditItem(name, "failed", f"cannot be replayed: {exc}")
+    return AuditItem(name, "ok" if conf.ok else "failed", f"replayed by the reference simulator on the certified copies: {conf.message}")
 
 
 def _proof_item(c, proof, base: Path, copies, solver) -> AuditItem:
@@ -605,7 +757,7 @@ def _proof_item(c, proof, base: Path, copies, solver) -> AuditItem:
     return AuditItem(name, "ok" if v.valid else "failed", f"proof certificate: {v.message} ({v.solver})")
 
 
-def _rerun_items(cert, copies) -> list[AuditItem]:
+def _rerun_items(cert, copies, inputs=None) -> list[AuditItem]:
     from .checks import Context, run_check
     from .properties import CheckSpec
 
@@ -617,7 +769,15 @@ def _rerun_items(cert, copies) -> list[AuditItem]:
             out.append(AuditItem(name, "skipped", "no specification or model copy recorded"))
             continue
         copy, model = copies[c["model"]]
-        cs = CheckSpec(c["name"], spec["kind"], copy, dict(spec.get("options", {})), dict(spec.get("expect", {})), bool(spec.get("stop_early")), spec.get("limit_states"))
+        options = dict(spec.get("options", {}))
+        files = c.get("inputs") or {}
+        missing = [rel for rel in files.values() if rel not in (inputs or {})]
+        if missing:
+            out.append(AuditItem(name, "failed", f"input(s) not among the certified copies: {', '.join(missing)}"))
+            continue
+        for role, rel in files.items():  # the certified copies of the policy and mission files
+            options[role] = str(Path(inputs[rel]).resolve())
+        cs = CheckSpec(c["name"], spec["kind"], copy, options, dict(spec.get("expect", {})), bool(spec.get("stop_early")), spec.get("limit_states"))
         o = run_check(cs, Context(), model=model)
         got = o.to_json()
         diffs = [f"verdict {c['verdict']} -> {got['verdict']}"] if got["verdict"] != c["verdict"] else []

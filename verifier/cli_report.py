@@ -165,6 +165,14 @@ def _print_comparison(cmp, loops, base: Path) -> None:
             click.echo(f"{c.name}: {c.new}: {c.message}")
     for m in cmp.models:
         click.echo("")
+        if m.kind == "joint":
+            if m.identical:
+                click.echo(f"{m.path}: model, policy and mission identical to the certified copies ({m.baseline_copy})")
+            else:
+                click.echo(f"{m.path} vs the certified copies ({m.baseline_copy}; {m.note}):")
+                old_loop, new_loop = m.loops or (None, None)
+                click.echo("  " + format_diff(m.diff, old_loop, new_loop).replace("\n", "\n  "))
+            continue
         shown = display_path(base / m.path)
         copy = display_path(base / m.baseline_copy) if m.baseline_copy else None
         if m.identical:
@@ -225,7 +233,7 @@ def certify_cmd(properties, baseline, accept, write_, json_out, markdown, html_d
     prog.clear()
     loops = {}
     for m in cmp.models:
-        if m.diff is not None and m.diff.behaviour_changed:
+        if m.kind == "model" and m.diff is not None and m.diff.behaviour_changed:
             loops[m.path] = (closed_loop(load_model_ref(baseline.parent / m.baseline_copy)), closed_loop(load_model_ref(baseline.parent / m.path)))
     _print_comparison(cmp, loops, baseline.parent)
     click.echo("")

@@ -177,7 +177,8 @@ class EventChange:
             "event": self.event,
             "change": self.change,
             "situations": self.situations,
-            "blocked_by": [f"{c} in {s} ({n:,})" if c != "(absent)" else f"(not in the model) ({n:,})" for c, s, n in self.blocked_by],
+            "blocked_by": [f"(not in the model) ({n:,})" if c == "(absent)" else f"{c} in {s} ({n:,})" if s else f"{c} ({n:,})"
+                           for c, s, n in self.blocked_by],
             "blocked_by_detail": [{"component": c, "state": s, "situations": n} for c, s, n in self.blocked_by],
             "example": list(self.example),
         }

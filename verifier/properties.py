@@ -43,7 +43,7 @@ from typing import Any
 
 from .errors import PropertyError
 
-__all__ = ["CheckSpec", "PropertyFile", "load_properties", "KINDS"]
+__all__ = ["CheckSpec", "PropertyFile", "load_properties", "KINDS", "FILE_OPTIONS"]
 
 _COMMON = {"name", "kind", "model", "expect", "stop_early", "limit_states", "description", "engine"}
 KINDS: dict[str, set[str]] = {
@@ -55,6 +55,9 @@ KINDS: dict[str, set[str]] = {
     "inclusion": {"components", "property"},
 }
 _REQUIRED = {"invariant": {"predicate"}, "inclusion": {"property"}}
+#: Option keys whose value is a file path relative to the property file (the
+#: mission kinds' ``policy`` and ``mission``); certificates hash and copy them.
+FILE_OPTIONS = ("policy", "mission")
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,18 @@ class CheckSpec:
 
     def patterns(self, key: str) -> list[str] | None:
         return self.options.get(key)
+
+    def input_files(self) -> dict[str, Path]:
+        """The files named by :data:`FILE_OPTIONS` options, resolved against the property file."""
+        base = Path(self.file).parent if self.file else Path(".")
+        out = {}
+        for key in FILE_OPTIONS:
+            v = self.options.get(key)
+            if isinstance(v, list) and len(v) == 1:
+                v = v[0]
+            if isinstance(v, str):
+                out[key] = (base / v).resolve()
+        return out
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,126 @@
+"""Certification of mission checks: policy and mission files are hashed and copied, a policy change
+is diffed on the joint system (witnesses replayed by the simulator), audits replay mission
+counterexamples on the copies, and the repository's mission baseline certifies."""
+
+import json
+import shutil
+
+import pytest
+from click.testing import CliRunner
+
+from conftest import AUV, ROOT
+from manager_models import mission_text
+from verifier.certify import audit, load_baseline
+from verifier.cli import main
+from verifier.mission_diff import JointSide, diff_joint
+
+CORRECTED = ROOT / "models" / "auv" / "manager.toml"
+THESIS = ROOT / "models" / "auv" / "manager-thesis.toml"
+ONE_TASK = mission_text([[(1, 0, 0, 0)]])
+C4 = '''  # [C4] a failed surfacing is reset and tried again
+  { events = ["rst_mup"], level = "select", guard = "G_mup == E" },
+'''
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+def _case(tmp_path, policy_src=CORRECTED, kinds=(("reach", "mission-reachable", ""),)):
+    shutil.copyfile(policy_src, tmp_path / "pol.toml")
+    (tmp_path / "m.txt").write_text(ONE_TASK)
+    out = [f'model = "{AUV}"\n']
+    for name, kind, keys in kinds:
+        out.append(f'[[check]]\nname = "{name}"\nkind = "{kind}"\npolicy = "pol.toml"\nmission = "m.txt"\n{keys}\n')
+    (tmp_path / "p.toml").write_text("\n".join(out))
+    return tmp_path / "p.toml", tmp_path / "pol.toml", tmp_path / "r" / "certificate.json"
+
+
+@pytest.fixture
+def mission_baseline(tmp_path):
+    pp, pol, cert = _case(tmp_path)
+    r = run("certify", pp, "--baseline", cert, "--write", "--quiet")
+    assert r.exit_code == 0, r.output
+    return pp, pol, cert
+
+
+def test_policy_and_mission_are_hashed_and_copied(mission_baseline):
+    pp, pol, cert = mission_baseline
+    c = load_baseline(cert)
+    roles = {i["role"]: i for i in c["inputs"]}
+    assert set(roles) == {"policy", "mission"}
+    assert (cert.parent / roles["policy"]["copy"]).read_bytes() == pol.read_bytes()
+    assert (cert.parent / roles["mission"]["copy"]).read_text() == ONE_TASK
+    assert all(len(i["sha256"]) == 64 for i in c["inputs"])
+    assert set(c["checks"][0]["inputs"]) == {"policy", "mission"}
+    r = run("certify", pp, "--baseline", cert, "--quiet")
+    assert r.exit_code == 0 and "identical to the certified copies" in r.output
+
+
+def test_a_policy_change_fails_with_a_replayed_witness_unless_accepted(mission_baseline):
+    pp, pol, cert = mission_baseline
+    text = pol.read_text()
+    assert C4 in text
+    pol.write_text(text.replace(C4, ""))
+    js = tmp = cert.parent / "cmp.json"
+    r = run("certify", pp, "--baseline", cert, "--quiet", "--json", js)
+    assert r.exit_code == 1, r.output
+    assert "NOT CERTIFIED" in r.output and "rst_mup" in r.output
+    doc = json.loads(tmp.read_text())["comparison"]
+    joint = [m for m in doc["models"] if m["kind"] == "joint"]
+    assert len(joint) == 1 and joint[0]["behaviour_changed"] and "policy" in joint[0]["note"]
+    ws = joint[0]["diff"]["witnesses"]
+    # without [C4] the manager no longer resets a failed surfacing: strings only the old policy has
+    assert ws and all(w["only_in"] == "old" for w in ws)
+    assert all(w["replayed"] and "simulator:" in w["reason"] for w in ws)
+    short = min((w for w in ws if w["language"] == "L"), key=lambda w: w["length"])
+    assert short["events"][-1] == "rst_mup" and "er_mup" in short["events"]
+    r = run("certify", pp, "--baseline", cert, "--quiet", "--accept")
+    assert r.exit_code == 0 and "changes accepted" in r.output
+
+
+def test_a_comment_in_the_policy_changes_no_behaviour(mission_baseline):
+    pp, pol, cert = mission_baseline
+    pol.write_text("# a comment\n" + pol.read_text())
+    r = run("certify", pp, "--baseline", cert, "--quiet")
+    assert r.exit_code == 0, r.output
+    assert "L and Lm are the same on both sides" in r.output and "changed since the baseline" in r.output
+
+
+def test_joint_diff_is_symmetric_and_empty_on_itself(tmp_path):
+    (tmp_path / "m.txt").write_text(ONE_TASK)
+    m = tmp_path / "m.txt"
+    a = JointSide(AUV, CORRECTED, m, {}, "a")
+    d, _, _ = diff_joint(a, a)
+    assert not d.witnesses and not d.events and d.complete
+    b = JointSide(AUV, THESIS, m, {}, "b")
+    d1, _, _ = diff_joint(a, b)
+    d2, _, _ = diff_joint(b, a)
+    flip = {"old": "new", "new": "old"}
+    k1 = sorted((flip[w.only_in], w.language, len(w.events)) for w in d1.witnesses)
+    k2 = sorted((w.only_in, w.language, len(w.events)) for w in d2.witnesses)
+    assert k1 == k2 and k1
+    assert all(w.replayed for w in d1.witnesses + d2.witnesses)
+
+
+def test_audit_replays_mission_counterexamples_on_the_copies(tmp_path):
+    pp, _pol, cert = _case(tmp_path, THESIS, kinds=(("recoverable", "mission-nonblocking", ""),))
+    r = run("certify", pp, "--baseline", cert, "--write", "--quiet")
+    assert r.exit_code == 0, r.output
+    a = audit(cert)
+    items = [i for i in a.items if i.name.startswith("counterexample")]
+    assert a.valid and len(items) == 1 and items[0].status == "ok" and "simulator" in items[0].message
+    c = json.loads(cert.read_text())
+    c["checks"][0]["counterexample"]["steps"][0]["event"] = "er_gps"  # a different first fault
+    cert.write_text(json.dumps(c))
+    a = audit(cert)
+    assert not a.valid
+    assert [i.status for i in a.items if i.name.startswith("counterexample")] == ["failed"]
+
+
+def test_repository_mission_baseline_certifies():
+    r = run("certify", ROOT / "properties" / "auv-mission.toml", "--baseline",
+            ROOT / "reports" / "mission" / "certificate.json", "--quiet")
+    assert r.exit_code == 0, r.output
+    assert r.output.count("identical to the certified copies") == 2
+    assert audit(ROOT / "reports" / "mission" / "certificate.json").valid
