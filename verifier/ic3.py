@@ -231,8 +231,14 @@ class IC3:
         state = dict(pred)
         parts = set(enc.participants[event])
         name = enc.events[event].name
+        # components whose state the step depends on beyond their own table (the joint system's
+        # manager and the automata its guards read) are always kept
+        fixed = getattr(enc, "lift_fixed", frozenset())
         keep = []
         for c, q in state.items():
+            if c in fixed:
+                keep.append((c, q))
+                continue
             if c not in parts:
                 if c in want:
                     keep.append((c, q))

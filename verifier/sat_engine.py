@@ -217,8 +217,10 @@ def _lemmas(problem: SafetyProblem, opts: SatOptions, deadline) -> Lemmas:
     stop = time.monotonic() + opts.lemma_budget if opts.lemma_budget is not None else None
     if deadline is not None:
         stop = deadline if stop is None else min(stop, deadline)
+    # a problem may name the encoding its lemmas come from (the joint system: the closed loop alone)
+    enc = getattr(problem, "lemma_encoding", None) or problem.encoding
     return subproduct_lemmas(
-        problem.encoding, max_group=opts.lemma_group, max_product=opts.lemma_product, deadline=stop
+        enc, max_group=opts.lemma_group, max_product=opts.lemma_product, deadline=stop
     )
 
 
