@@ -206,15 +206,13 @@ def test_engine_counts_match_the_simulator_on_the_auv(tmp_path):
         ('nominal = ["nothing_*"]', "'nominal': 'nothing_*' matches no uncontrollable event"),
         ('goal = "mode == sleeping"', "goal: predicate: manager variable 'mode' has no value 'sleeping'"),
         ('all_failures = "maybe"', "'all_failures' must be one of true, false"),
-        ('engine = "sat"', "sat"),
     ],
 )
 def test_bad_options_are_errors_with_file_and_line(tmp_path, keys, message):
     pf = _props(tmp_path, CORRECTED, ONE_TASK, checks=[("c", "mission-nonblocking", keys)])
     o = _run(pf, "c")
     assert o.verdict == "error" and message in o.error, o.error
-    if message != "sat":  # the SAT dispatcher (another module) words its own refusal
-        assert f"{tmp_path / 'p.toml'}:3" in o.error
+    assert f"{tmp_path / 'p.toml'}:3" in o.error
 
 
 def test_missing_files_and_keys(tmp_path):

@@ -36,6 +36,11 @@ A literal ``[component, state, true]`` says the component is in that state,
 ``false`` that it is not.  For ``reachable`` the certificate proves the target
 *unreachable* (the invariant ``not target``).
 
+Mission kinds (``mission-invariant``, ``mission-reachable``, ``no-stall``): the
+certificate also names the policy and mission files with their SHA-256; the
+checker is :func:`verifier.joint_certificate.validate_joint` (the joint
+transition relation with its own manager clauses).
+
 Limitations: the checker trusts the model reader and the predicate parser
 (both shared with the engines) and PySAT's solvers; the transition relation
 and the property encodings are its own.
@@ -71,7 +76,7 @@ __all__ = [
 
 FORMAT = "verifier-certificate"
 VERSION = 1
-_KINDS = ("controllable", "deadlock", "invariant", "reachable")
+_KINDS = ("controllable", "deadlock", "invariant", "reachable", "mission-invariant", "mission-reachable", "no-stall")
 
 
 class CertificateError(VerifierError):
@@ -502,6 +507,12 @@ def validate(
     except ModelError as exc:
         raise CertificateError(f"cannot read the certificate's model: {exc}") from None
     prop = cert["property"]
+    if prop["kind"] in ("mission-invariant", "mission-reachable", "no-stall"):
+        # the joint system of a mission manager: its own checker (verifier.joint_certificate)
+        from .joint_certificate import validate_joint
+
+        checks.append(Check("model", True, f"{where} (SHA-256 {sha[:16]}...)"))
+        return validate_joint(cert, path, mdl, backend, checks, t0)
     byname = {a.name: a for a in mdl.components}
     missing = [n for n in prop["plants"] + prop["specs"] if n not in byname]
     if missing:

@@ -106,7 +106,8 @@ __all__ = [
 ]
 
 DEFAULT_NOMINAL = ("in_h2o", "out_h2o", "end_*", "dt_col", "ok_col")
-COMMON_KEYS = {"policy", "mission", "order", "supervisors", "plants", "specs", "nominal", "all_failures", "max_groups"}
+COMMON_KEYS = {"policy", "mission", "order", "supervisors", "plants", "specs", "nominal", "all_failures", "max_groups",
+               "method", "depth"}  # method, depth: the SAT engine (engine = "sat")
 KIND_KEYS: dict[str, set[str]] = {
     "mission-reachable": {"via", "goal"},
     "mission-nonblocking": {"via", "goal"},
@@ -163,7 +164,7 @@ class MissionSetup:
     plan: PlanGraph
     cl: ClosedLoop
     manager: Manager
-    graph: JointGraph
+    graph: JointGraph | None
     plants: tuple
     supervisors: tuple
     files: dict
@@ -231,8 +232,12 @@ def _path(spec: CheckSpec, key: str) -> Path:
     return p
 
 
-def prepare(spec: CheckSpec, model: Model, limits=None, progress=None) -> tuple[MissionSetup, bool]:
+def prepare(spec: CheckSpec, model: Model, limits=None, progress=None, *, explore: bool = True) -> tuple[MissionSetup, bool]:
     """The :class:`MissionSetup` of a check (cached); True if it was built now.
+
+    With ``explore=False`` the joint system is not explored (``graph`` is None
+    until an explicit check needs it): the SAT engine needs only the closed
+    loop and the compiled manager.
 
     Raises
     ------
@@ -275,6 +280,10 @@ def prepare(spec: CheckSpec, model: Model, limits=None, progress=None) -> tuple[
     key = model_key + (str(policy_path), _mtime(policy_path), str(mission_path), _mtime(mission_path), order_text)
     setup = _SETUP_CACHE.get(key)
     if setup is not None:
+        if explore and setup.graph is None:
+            t2 = time.monotonic()
+            setup.graph = _explore(setup.cl, setup.manager, limits, progress)
+            setup.seconds["explore"] = round(time.monotonic() - t2, 3)
         return setup, False
     mission = read_mission(mission_path)
     if order_text == "optimal":
@@ -290,11 +299,11 @@ def prepare(spec: CheckSpec, model: Model, limits=None, progress=None) -> tuple[
     pg = build_plan(tasks)
     mgr = compile_manager(policy, pg, cl)
     seconds["manager"] = round(time.monotonic() - t1, 3)
-    t2 = time.monotonic()
-    graph = explore_joint(cl, mgr, limits=limits or _checks.Limits(), progress=progress)
-    seconds["explore"] = round(time.monotonic() - t2, 3)
-    if not graph.complete:
-        raise _Incomplete(graph.stop_reason or "limit reached", graph.n_states, graph.n_transitions)
+    graph = None
+    if explore:
+        t2 = time.monotonic()
+        graph = _explore(cl, mgr, limits, progress)
+        seconds["explore"] = round(time.monotonic() - t2, 3)
     files = {"model": _portable(spec.model), "policy": _portable(policy_path), "mission": _portable(mission_path),
              "order": ",".join(str(x) for x in order), "supervisors": sup_kind,
              "plants": list(plants_g), "specs": list(specs_g)}
@@ -302,6 +311,13 @@ def prepare(spec: CheckSpec, model: Model, limits=None, progress=None) -> tuple[
     _SETUP_CACHE.clear()
     _SETUP_CACHE[key] = setup
     return setup, True
+
+
+def _explore(cl, mgr, limits, progress) -> JointGraph:
+    graph = explore_joint(cl, mgr, limits=limits or _checks.Limits(), progress=progress)
+    if not graph.complete:
+        raise _Incomplete(graph.stop_reason or "limit reached", graph.n_states, graph.n_transitions)
+    return graph
 
 
 def _portable(path) -> str:
@@ -349,8 +365,13 @@ def _trace(setup: MissionSetup, path) -> Trace:
 
 def _why(setup: MissionSetup, s: int) -> dict:
     """What the manager can do at joint state ``s``: its select events and who disables them."""
-    g, cl, mgr = setup.graph, setup.cl, setup.manager
-    c, m = int(g.state_cl[s]), int(g.state_m[s])
+    g = setup.graph
+    return _why_cm(setup, int(g.state_cl[s]), int(g.state_m[s]))
+
+
+def _why_cm(setup: MissionSetup, c: int, m: int) -> dict:
+    """:func:`_why` at closed-loop state ``c`` and manager state ``m``."""
+    cl, mgr = setup.cl, setup.manager
     cls = int(mgr.cls[c])
     out = {"manager": mgr.describe(m)}
     sel = {}
@@ -401,21 +422,21 @@ def _cex(setup, kind, path, claim, message, nominal, *, event=None, component=No
     files = dict(setup.files)
     files["nominal"] = list(nominal)
     files["faults"] = faults
-    return MissionCounterexample(kind, _trace(setup, path), event, component, component_state, message,
+    trace = path if isinstance(path, Trace) else _trace(setup, path)
+    return MissionCounterexample(kind, trace, event, component, component_state, message,
                                  dict(extra or {}), claim, files, loop_start)
 
 
 def _details(setup: MissionSetup, fresh: bool) -> dict:
     g = setup.graph
-    d = {
-        "joint_states": g.n_states,
-        "joint_transitions": g.n_transitions,
+    d = {} if g is None else {"joint_states": g.n_states, "joint_transitions": g.n_transitions}
+    d.update({
         "closed_loop_states": setup.cl.n_states,
         "manager_states": setup.manager.n_states,
         "guard_classes": setup.manager.n_classes,
         "plan": {"order": list(setup.order), "tasks": len(setup.tasks), "events": setup.plan.n_main},
         "built": fresh,
-    }
+    })
     if fresh:
         d["build_seconds"] = dict(setup.seconds)
     return d
@@ -586,17 +607,28 @@ def _all_failures(spec) -> tuple[bool, int]:
 
 
 def run_mission_check(spec: CheckSpec, model: Model, ctx: Context) -> Outcome:
-    """Runner of every mission kind (registered in :data:`verifier.checks.RUNNERS`)."""
-    t0 = time.monotonic()
-    if spec.options.get("engine") == "sat":
-        from .errors import UnsupportedError
+    """Runner of every mission kind (registered in :data:`verifier.checks.RUNNERS`).
 
-        raise UnsupportedError(f"check '{spec.name}': the mission kinds run on the explicit engine only "
-                               "(engine = \"explicit\" or \"auto\"); the SAT encoding of the manager is "
-                               "Manager.relation()", file=spec.file, line=spec.line)
+    Engines: ``explicit`` (the default) explores the joint system; ``sat``
+    decides the safety kinds (:data:`verifier.mission_sat.SAT_MISSION_KINDS`)
+    on the SAT encoding of :mod:`verifier.joint_encoding` and runs the others
+    (recoverability, completion: not safety properties) on the explicit
+    engine, saying so in ``details["delegated"]``; ``auto`` explores
+    explicitly and hands a safety kind to the SAT engine when a limit stops
+    the exploration.
+    """
+    from .mission_sat import SAT_MISSION_KINDS, run_sat
+
+    t0 = time.monotonic()
+    engine = ctx.engine or spec.options.get("engine", "explicit")
+    sat_kind = spec.kind in SAT_MISSION_KINDS
+    if engine == "sat" and sat_kind:
+        return run_sat(spec, model, ctx, t0)
     try:
         setup, fresh = prepare(spec, model, _checks._limits(spec, ctx), ctx.progress)
     except _Incomplete as inc:
+        if engine == "auto" and sat_kind:
+            return run_sat(spec, model, ctx, t0, note={"explicit": f"joint exploration stopped: {inc.reason}"})
         return Outcome(spec, Result(Verdict.UNKNOWN, inc.states, inc.transitions, time.monotonic() - t0,
                                     reason=f"joint exploration stopped: {inc.reason}"))
     nominal = _nominal(spec, setup)
@@ -606,8 +638,13 @@ def run_mission_check(spec: CheckSpec, model: Model, ctx: Context) -> Outcome:
     out = runner(spec, setup, nominal)
     r = out.result
     if r is not None:
+        extra = {}
+        if engine != "explicit":
+            extra = {"engine": "explicit", "method": "bfs", "requested_engine": engine}
+            if engine == "sat":
+                extra["delegated"] = "not a safety property: explicit engine"
         out = replace(out, result=replace(r, seconds=time.monotonic() - t0,
-                                          details={**_details(setup, fresh), **r.details}))
+                                          details={**_details(setup, fresh), **r.details, **extra}))
     return out
 
 
@@ -797,14 +834,35 @@ def _shortest(ids: np.ndarray, R) -> int:
     return int(ids[np.argmin(R.depth[ids])])
 
 
-def _no_stall(spec, setup: MissionSetup, nominal) -> Outcome:
-    g, cl, mgr = setup.graph, setup.cl, setup.manager
-    via, region, R, names = _region(spec, setup, nominal)
+def _waiting(spec, setup: MissionSetup) -> tuple[tuple[str, ...], np.ndarray]:
+    """The ``wait_for`` globs and, per automaton, whether its disabling is a wait."""
+    cl = setup.cl
     waits = _list(spec, "wait_for")
     for p in waits:
         if not any(fnmatch.fnmatchcase(a.name, p) for a in cl.components):
             raise _err(spec, f"'wait_for': '{p}' matches no automaton")
-    waiting = np.array([any(fnmatch.fnmatchcase(a.name, p) for p in waits) for a in cl.components], dtype=bool)
+    return waits, np.array([any(fnmatch.fnmatchcase(a.name, p) for p in waits) for a in cl.components], dtype=bool)
+
+
+def _stall_cex(setup, c: int, m: int, e: int, path, waiting, waits, nominal) -> MissionCounterexample:
+    """The stall counterexample ending at closed-loop state ``c``, manager state ``m`` (next event ``e``)."""
+    cl, mgr = setup.cl, setup.manager
+    dis = [(a, st) for a, st in cl.disablers(c, e) if not waiting[cl.names.index(a)]]
+    allf = {a: st for a, st in cl.disablers(c, e)}
+    comp, cst = dis[0]
+    claim = {"kind": "stall", "event": cl.event_names[e], "component": comp, "state": cst,
+             "wait_for": list(waits)}
+    return _cex(setup, "stall", path, claim,
+                f"in mode {mgr.variables_of(m)['mode']} the plan's next event "
+                f"'{cl.event_names[e]}' is disabled by {', '.join(f'{a}={v}' for a, v in allf.items())}",
+                nominal, event=cl.event_names[e], component=comp, component_state=cst,
+                extra={"disabled_by": allf})
+
+
+def _no_stall(spec, setup: MissionSetup, nominal) -> Outcome:
+    g, cl, mgr = setup.graph, setup.cl, setup.manager
+    via, region, R, names = _region(spec, setup, nominal)
+    waits, waiting = _waiting(spec, setup)
     nxt = np.full(mgr.n_states, -1, dtype=np.int64)
     for m in range(mgr.n_states):
         mode, stage, pos, task, goal = mgr.states[m]
@@ -832,19 +890,9 @@ def _no_stall(spec, setup: MissionSetup, nominal) -> Outcome:
         return Outcome(spec, Result(Verdict.PASS, int(region.sum()), g.n_transitions, details=details))
 
     def make(s):
-        c = int(g.state_cl[s])
-        e = int(nxt[g.state_m[s]])
-        dis = [(a, st) for a, st in cl.disablers(c, e) if not waiting[cl.names.index(a)]]
-        allf = {a: st for a, st in cl.disablers(c, e)}
-        comp, cst = dis[0]
-        claim = {"kind": "stall", "event": cl.event_names[e], "component": comp, "state": cst,
-                 "wait_for": list(waits)}
         path = R.path(s) if R is not None else g.path(s)
-        return _cex(setup, "stall", path, claim,
-                    f"in mode {mgr.variables_of(int(g.state_m[s]))['mode']} the plan's next event "
-                    f"'{cl.event_names[e]}' is disabled by {', '.join(f'{a}={v}' for a, v in allf.items())}",
-                    nominal, event=cl.event_names[e], component=comp, component_state=cst,
-                    extra={"disabled_by": allf})
+        return _stall_cex(setup, int(g.state_cl[s]), int(g.state_m[s]), int(nxt[g.state_m[s]]), path, waiting,
+                          waits, nominal)
 
     s = _shortest(np.flatnonzero(stalled), R)
     af, mg = _all_failures(spec)
@@ -884,6 +932,8 @@ def _invariant(spec, setup: MissionSetup, nominal) -> Outcome:
 
 
 # ====================================================================== registration
+
+_checks.SAT_KINDS.update(KIND_KEYS)  # sat/auto accepted; run_mission_check delegates the non-safety kinds
 
 for _kind, _keys in KIND_KEYS.items():
     _props.KINDS[_kind] = set(_keys) | COMMON_KEYS
