@@ -11,18 +11,45 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from manager_models import (
+    FIX,
+    FIX_ABORT,
+    HEAD,
+    LOOP,
+    PAUSE,
+    fault_spec,
+    faults,
+    maneuver,
+    mission_text,
+    policy,
+    sensor,
+    tasks,
+)
 from pysat.solvers import Solver
-
-from manager_models import FIX, FIX_ABORT, HEAD, LOOP, PAUSE, fault_spec, faults, maneuver, mission_text, policy, sensor, tasks
 from test_mission_checks import CORRECTED, KINDS, ONE_TASK, THESIS, TWO_PHASES, _props
+
 from verifier.certificate import validate
 from verifier.checks import Context, run_check
-from verifier.joint import JointPredicate, build_closed_loop, build_plan, compile_manager, explore_joint
-from verifier.joint_encoding import JointEncoding, class_dnf, joint_predicate_formula, make_joint_problem
+from verifier.errors import PropertyError
+from verifier.joint import (
+    JointPredicate,
+    build_closed_loop,
+    build_plan,
+    compile_manager,
+    explore_joint,
+)
+from verifier.joint_encoding import (
+    JointEncoding,
+    class_dnf,
+    joint_predicate_formula,
+    make_joint_problem,
+)
 from verifier.mission import Payload
 from verifier.resources import Limits
 from verifier.sat_engine import run_method
@@ -100,7 +127,7 @@ def test_ic3_and_bmc_agree_with_the_explicit_search_on_tiny_systems(name, text, 
     for pred in ("goal == none", "mode != normal or G_m != E", "not (goal == plan)", "G_m != E"):
         try:
             jp = JointPredicate(pred, cl, mgr)
-        except Exception:
+        except PropertyError:  # the system has no such automaton
             continue
         holds = bool(jp.mask(g).all())
         enc = JointEncoding(cl, mgr)
@@ -166,8 +193,8 @@ def test_sat_verdicts_equal_explicit_verdicts(tmp_path, policy_file, mission):
 
 payloads = st.tuples(st.integers(0, 1), st.integers(0, 1), st.integers(0, 1), st.just(0))
 missions = st.lists(st.lists(payloads, min_size=1, max_size=2), min_size=1, max_size=2)
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-                derandomize=True)
+SETTINGS = {"deadline": None, "suppress_health_check": [HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+            "derandomize": True}
 
 
 @settings(max_examples=3, **SETTINGS)
@@ -200,7 +227,7 @@ def certificates(tmp_path_factory):
 
 def test_certificates_record_every_file_and_validate(certificates):
     for name, path in certificates.items():
-        cert = json.loads(open(path).read())
+        cert = json.loads(Path(path).read_text())
         assert cert["property"]["kind"] in ("mission-invariant", "no-stall")
         for key in ("policy", "mission"):
             assert len(cert["joint"][key]["sha256"]) == 64
@@ -226,7 +253,7 @@ def _first_rejected(path, tmp_path, how, tries=8):
     the test asks that some mutation is caught, and that the checker says which
     obligation failed.
     """
-    base = json.loads(open(path).read())
+    base = json.loads(Path(path).read_text())
     first = base["proof"]["lemmas"]
     for i in range(first, min(first + tries, len(base["clauses"]))):
         cert = json.loads(json.dumps(base))
@@ -243,7 +270,7 @@ def _first_rejected(path, tmp_path, how, tries=8):
 @pytest.mark.parametrize("how", ["drop", "flip"])
 def test_mutated_certificates_are_rejected(certificates, tmp_path, how):
     for name, path in certificates.items():
-        i, v = _first_rejected(path, tmp_path, how)
+        _, v = _first_rejected(path, tmp_path, how)
         assert v is not None, (name, how)
         failed = [c.name for c in v.checks if not c.ok]
         assert failed and failed[0] in ("init", "consecution", "property"), (name, failed)
@@ -251,11 +278,11 @@ def test_mutated_certificates_are_rejected(certificates, tmp_path, how):
 
 def test_a_certificate_for_another_policy_is_rejected(certificates, tmp_path):
     path = next(iter(certificates.values()))
-    cert = json.loads(open(path).read())
+    cert = json.loads(Path(path).read_text())
     cert["joint"]["policy"]["sha256"] = "0" * 64
     v = validate(_write(cert, tmp_path, "policy"))
     assert not v.valid and [c.name for c in v.checks if not c.ok] == ["policy"]
-    cert = json.loads(open(path).read())
+    cert = json.loads(Path(path).read_text())
     cert["clauses"].append([["manager", "9|9|9|9|9", True]])
     v = validate(_write(cert, tmp_path, "state"))
     assert not v.valid and "unknown manager state" in v.message
@@ -270,7 +297,7 @@ def test_unreachable_goal_is_proved_with_a_certificate(tmp_path):
     assert ex.verdict == sat.verdict == "fail" and sat.error is None
     assert sat.result.reason == "the goal is unreachable (proved)"
     cert = sat.result.details["certificate"]
-    assert json.loads(open(cert).read())["property"]["kind"] == "mission-reachable"
+    assert json.loads(Path(cert).read_text())["property"]["kind"] == "mission-reachable"
     assert validate(cert).valid
 
 

@@ -62,7 +62,15 @@ from pathlib import Path
 from pysat.card import CardEnc, EncType
 from pysat.solvers import Solver
 
-from .certificate import FORMAT, VERSION, Check, CertificateError, Validation, _Checker, write_certificate
+from .certificate import (
+    FORMAT,
+    VERSION,
+    CertificateError,
+    Check,
+    Validation,
+    _Checker,
+    write_certificate,
+)
 
 __all__ = ["MISSION_KINDS", "mission_certificate", "validate_joint", "write_certificate"]
 

@@ -99,7 +99,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from .automaton import Automaton, ComponentKind
-from .encoding import Encoding, F_FALSE, F_TRUE, Formula, PropertyKind, SafetyProblem, f_and, f_in, f_not, f_or
+from .encoding import (
+    F_FALSE,
+    F_TRUE,
+    Encoding,
+    Formula,
+    PropertyKind,
+    SafetyProblem,
+    f_and,
+    f_in,
+    f_not,
+    f_or,
+)
 from .joint import ClosedLoop, JointPredicate, Manager
 
 __all__ = [

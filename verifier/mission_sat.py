@@ -57,7 +57,13 @@ from pathlib import Path
 from . import checks as _checks
 from .encoding import f_not
 from .joint import MANAGER_COMPONENTS, JointPredicate
-from .joint_encoding import JointEncoding, joint_predicate_formula, make_joint_problem, no_stall_formula, stall_events
+from .joint_encoding import (
+    JointEncoding,
+    joint_predicate_formula,
+    make_joint_problem,
+    no_stall_formula,
+    stall_events,
+)
 from .result import Result, Step, Trace, Verdict
 
 __all__ = ["SAT_MISSION_KINDS", "run_sat"]
@@ -109,8 +115,8 @@ def _mc():
 
 def run_sat(spec, model, ctx, t0: float, note: dict | None = None):
     """Run a safety mission check with the SAT engine (see the module docstring)."""
-    from .sat_engine import ENGINES, Method
     from .ic3 import shrink_invariant
+    from .sat_engine import ENGINES, Method
 
     mc = _mc()
     setup, fresh = mc.prepare(spec, model, _checks._limits(spec, ctx), ctx.progress, explore=False)
@@ -121,7 +127,7 @@ def run_sat(spec, model, ctx, t0: float, note: dict | None = None):
     cl, mgr = setup.cl, setup.manager
     kind = spec.kind
     via = mc._opt(spec, "via", "nominal" if kind == "mission-reachable" else "any", ("nominal", "any"))
-    allowed, names = mc._allowed(spec, setup, via, nominal)
+    allowed, _ = mc._allowed(spec, setup, via, nominal)
     t_enc = time.monotonic()
     enc = JointEncoding(cl, mgr, allowed)
     details: dict = {"via": via}
