@@ -57,6 +57,17 @@ Evidence
     confirmation.  A trace the simulator refutes is an engine bug: the check then
     reports ``error``.
 
+Engines
+    ``engine = "sat"`` (or ``verifier check --engine sat``) decides the safety
+    kinds ``mission-invariant``, ``mission-reachable`` and ``no-stall`` on the SAT
+    encoding of the joint system (:mod:`verifier.mission_sat`,
+    :mod:`verifier.joint_encoding`): same verdicts, the same shortest
+    counterexample objects replayed by the simulator, proofs with certificates.
+    ``mission-nonblocking`` and ``nominal-completion`` are not safety properties:
+    they run on the explicit engine, with ``details["delegated"]`` saying so.
+    ``engine = "auto"``: the explicit exploration, then the SAT engine for a
+    safety kind when a limit stops it.
+
 Limitations
     The plan is fixed (no replanning).  The recoverability and completion
     checks are exact on the explored graph; they inherit the model's

@@ -121,7 +121,7 @@ def run_sat(spec, model, ctx, t0: float, note: dict | None = None):
     mc = _mc()
     setup, fresh = mc.prepare(spec, model, _checks._limits(spec, ctx), ctx.progress, explore=False)
     nominal = mc._nominal(spec, setup)
-    mc._all_failures(spec)
+    all_failures, _ = mc._all_failures(spec)
     method = Method(mc._opt(spec, "method", "auto", [m.value for m in Method]))
     opts = _options(spec, ctx)
     cl, mgr = setup.cl, setup.manager
@@ -164,6 +164,8 @@ def run_sat(spec, model, ctx, t0: float, note: dict | None = None):
         **enc.manager_sizes(),
     })
     details.update({k: v for k, v in er.stats.items() if k not in details})
+    if all_failures:
+        details["all_failures"] = "explicit engine only: the SAT engine gives one (shortest) counterexample"
     if note:
         details.update(note)
     seconds = time.monotonic() - t0
