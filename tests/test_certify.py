@@ -206,7 +206,7 @@ def test_repository_baseline_certifies_and_audits():
 
 @pytest.mark.slow
 def test_repository_baseline_rejects_a_copy_without_e_sub_gps(tmp_path):
-    """The committed baseline against a copy of the model and of properties/auv.toml (all eight checks)."""
+    """The committed baseline against a copy of the model and of properties/auv.toml (all its checks)."""
     mp = tmp_path / "auv.wmod"
     shutil.copyfile(AUV, mp)
     _remove_component(mp, "E_sub_gps")
@@ -225,3 +225,19 @@ def test_repository_baseline_audits():
     c = load_baseline(cert)
     assert {x["verdict"] for x in c["checks"]} == {"pass"}
     assert (cert.parent / "index.html").is_file()
+
+
+def test_repository_baseline_carries_sat_proofs_of_the_certified_copy(tmp_path, monkeypatch):
+    """The SAT-engine checks of properties/auv.toml leave proof certificates next to the baseline; they
+    name the certified model copy by a relative path, so they validate from any working directory."""
+    from verifier.certificate import validate
+
+    cert = ROOT / "reports" / "auv" / "certificate.json"
+    proofs = [c for c in load_baseline(cert)["checks"] if c.get("proof")]
+    assert {c["name"] for c in proofs} >= {"closed-loop-controllable-sat", "E_sub_gps-mirrors-submersion-sat"}
+    monkeypatch.chdir(tmp_path)
+    for c in proofs:
+        p = cert.parent / c["proof"]["copy"]
+        doc = json.loads(p.read_text())
+        assert doc["model"]["path"] == "../models/auv.wmod" and "absolute" not in doc["model"]
+        assert validate(p).valid

@@ -223,16 +223,30 @@ def write_baseline(cert: dict, cert_path: str | Path) -> Path:
         dst = base / m["copy"]
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src, dst)
+    copies = {m["path"]: base / m["copy"] for m in cert["models"]}
     for c in cert["checks"]:
         p = c.get("proof")
         if p:
             dst = base / p["copy"]
             dst.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(p["source"], dst)
-            p = dict(p)
-            c["proof"] = {"copy": p["copy"], "sha256": p["sha256"]}
+            _copy_proof(Path(p["source"]), dst, copies.get(c["model"]))
+            c["proof"] = {"copy": p["copy"], "sha256": sha256_file(dst)}
     cert_path.write_text(json.dumps(cert, indent=1) + "\n", encoding="utf-8")
     return cert_path
+
+
+def _copy_proof(src: Path, dst: Path, model_copy: Path | None) -> None:
+    """Copy a proof certificate, pointing its model at the certified copy (a path relative to ``dst``).
+
+    The proof's recorded SHA-256 of the model is kept, so the checker still
+    verifies that the copy is the model the proof was made for.
+    """
+    doc = json.loads(src.read_text(encoding="utf-8"))
+    model = doc.get("model")
+    if model_copy is not None and isinstance(model, dict) and "path" in model:
+        model["path"] = os.path.relpath(model_copy, dst.parent)
+        model.pop("absolute", None)
+    dst.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
 
 def load_baseline(path: str | Path) -> dict:

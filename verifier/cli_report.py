@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -132,14 +134,14 @@ def diff_cmd(old, new, json_out, limit_states, timeout, quiet):
 # -- certify ------------------------------------------------------------------------------------
 
 
-def _run_checks(pf, limits_factory, prog):
+def _run_checks(pf, limits_factory, prog, certificate_dir=None):
     from .checks import Context, run_check
     from .resources import peak_rss_bytes
 
     outcomes = []
     t0 = time.monotonic()
     for spec in pf.checks:
-        out = run_check(spec, Context(limits=limits_factory(), progress=prog))
+        out = run_check(spec, Context(limits=limits_factory(), progress=prog, certificate_dir=certificate_dir))
         prog.clear()
         outcomes.append(out)
     verdicts = {o.verdict for o in outcomes}
@@ -205,10 +207,8 @@ def certify_cmd(properties, baseline, accept, write_, json_out, markdown, html_d
     (or when there is no baseline yet).  Exit 2 on bad input or when a check
     errors on a new baseline.
     """
-    from .certify import build_certificate, compare, load_baseline, write_baseline
-    from .diff import closed_loop, load_model_ref
+    from .certify import load_baseline
     from .properties import load_properties
-    from .reports import write_html, write_markdown
 
     pf = load_properties(properties)
     have = baseline.is_file()
@@ -217,7 +217,20 @@ def certify_cmd(properties, baseline, accept, write_, json_out, markdown, html_d
         click.echo(f"error: no baseline at {baseline}; create it with --write", err=True)
         sys.exit(EXIT_ERROR)
     prog = _progress(quiet)
-    outcomes, doc = _run_checks(pf, lambda: _limits(limit_states, timeout), prog)
+    # SAT-engine proofs are written here, then copied next to the baseline (proofs/) by --write
+    proofs = tempfile.mkdtemp(prefix="verifier-proofs-")
+    try:
+        _certify(pf, properties, baseline, base_doc, accept, write_, json_out, markdown, html_dir, limit_states, timeout, prog, proofs)
+    finally:
+        shutil.rmtree(proofs, ignore_errors=True)
+
+
+def _certify(pf, properties, baseline, base_doc, accept, write_, json_out, markdown, html_dir, limit_states, timeout, prog, proofs):
+    from .certify import build_certificate, compare, write_baseline
+    from .diff import closed_loop, load_model_ref
+    from .reports import write_html, write_markdown
+
+    outcomes, doc = _run_checks(pf, lambda: _limits(limit_states, timeout), prog, certificate_dir=proofs)
     current = build_certificate(doc, outcomes, baseline)
     if base_doc is None:
         click.echo(f"no baseline yet: {len(current['checks'])} check(s) run; " + ", ".join(f"{n} {v}" for v, n in current["summary"].items()))
