@@ -83,7 +83,9 @@ For symbolic engines (SAT)
     conjunctions of atoms (:meth:`Manager.atom_text`); a policy without guards
     on automata is just one more automaton in the product
     (:meth:`Manager.as_automaton`), so an engine for synchronous products
-    covers the joint system unchanged.
+    covers the joint system unchanged.  The SAT engine's encoding of the joint
+    system with guards is :mod:`verifier.joint_encoding` (it reads ``select``,
+    ``next``, ``class_bits`` and ``atoms`` directly).
 
 Limitations
     The plan is fixed (no replanning inside the checked system).  The manager

@@ -75,8 +75,14 @@ Why classes covering only closed-loop-reachable valuations are enough
 
 Size of one step (the AUV, ``models/auv/manager.toml``, mission fig6_3: 70
 automata, 134 manager states, 54 events, 288 guard classes over 9 atoms)
-    measured by :meth:`JointEncoding.step_size`; see ``docs/sat.md``, section
-    "The mission manager's joint system".  The manager adds about ``M``
+    measured by :meth:`JointEncoding.step_size`: 7,552 clauses, of which the
+    closed loop alone is 1,322; 13 distinct class sets (29 DNF terms), 87
+    class-dependent select rows and 5,648 class-dependent next clauses (the
+    thesis policy, 4 classes over 2 atoms: 2,509; chapter7 under manager.toml:
+    16,190).  The plain form, one clause per (m, e, class) where the entry
+    depends on the class, would be 697,076 clauses (the certificate checker's).
+    See ``docs/sat.md``, section "The mission manager's joint system".  The
+    manager adds about ``M``
     select clauses, ``M`` frame clauses, one clause per class-dependent table
     row and successor, and the DNF definitions -- linear in the tables, not
     ``M * E * G``.
