@@ -346,3 +346,19 @@ def test_cli_check_engine_sat_and_certificate_verify(tmp_path):
     cert = tmp_path / "c" / "payload-off-at-end.cert.json"
     r = CliRunner().invoke(main, ["certificate", "verify", str(cert)])
     assert r.exit_code == 0, r.output
+
+
+def test_via_nominal_forbids_the_faults_in_the_encoding_and_in_the_checker(tmp_path):
+    # the thesis policy keeps the payload off at the end when nothing goes wrong
+    name, kind, keys = KINDS[7]
+    pf = _props(tmp_path, THESIS, ONE_TASK, checks=[(name, kind, keys + '\nvia = "nominal"')])
+    ex = run_check(pf.checks[0], Context())
+    sat = run_check(pf.checks[0], Context(engine="sat", certificate_dir=tmp_path / "c"))
+    assert ex.verdict == sat.verdict == "pass"
+    path = sat.result.details["certificate"]
+    assert validate(path).valid
+    cert = json.loads(Path(path).read_text())
+    assert cert["joint"]["via"] == "nominal"
+    cert["joint"]["via"] = "any"  # with the faults the invariant is false: the proof must not carry over
+    v = validate(_write(cert, tmp_path, "any"))
+    assert not v.valid
