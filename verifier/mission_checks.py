@@ -310,17 +310,17 @@ def prepare(spec: CheckSpec, model: Model, limits=None, progress=None, *, explor
     pg = build_plan(tasks)
     mgr = compile_manager(policy, pg, cl)
     seconds["manager"] = round(time.monotonic() - t1, 3)
-    graph = None
-    if explore:
-        t2 = time.monotonic()
-        graph = _explore(cl, mgr, limits, progress)
-        seconds["explore"] = round(time.monotonic() - t2, 3)
     files = {"model": _portable(spec.model), "policy": _portable(policy_path), "mission": _portable(mission_path),
              "order": ",".join(str(x) for x in order), "supervisors": sup_kind,
              "plants": list(plants_g), "specs": list(specs_g)}
-    setup = MissionSetup(policy, mission, tuple(order), tuple(tasks), pg, cl, mgr, graph, plants, sups, files, seconds)
+    setup = MissionSetup(policy, mission, tuple(order), tuple(tasks), pg, cl, mgr, None, plants, sups, files, seconds)
+    # cached before the exploration: when a limit stops it, the SAT engine (engine = "auto") reuses the manager
     _SETUP_CACHE.clear()
     _SETUP_CACHE[key] = setup
+    if explore:
+        t2 = time.monotonic()
+        setup.graph = _explore(cl, mgr, limits, progress)
+        seconds["explore"] = round(time.monotonic() - t2, 3)
     return setup, True
 
 
