@@ -45,27 +45,45 @@ def _emit_json(doc, target: str | None) -> None:
         Path(target).write_text(text + "\n", encoding="utf-8")
 
 
-def _rows(outcomes):
+def _sat(r) -> bool:
+    """Whether ``r`` was decided by the SAT engine (nothing enumerated)."""
+    d = (r.details or {}) if r else {}
+    return d.get("engine") == "sat" and not d.get("delegated")
+
+
+def _engine_cell(r) -> str:
+    d = (r.details or {}) if r else {}
+    if not _sat(r):
+        return d.get("engine", "explicit") + (" (delegated)" if d.get("delegated") else "")
+    return f"sat {d.get('method', '?')}, depth {d.get('depth', '?')}"
+
+
+def _rows(outcomes, with_engine: bool = False):
     rows = []
     for o in outcomes:
         r = o.result
-        rows.append(
-            [
-                o.spec.name,
-                o.spec.kind,
-                o.verdict.upper(),
-                f"{r.states:,}" if r else "-",
-                f"{r.transitions:,}" if r else "-",
-                f"{r.seconds:.2f}" if r else "-",
-            ]
-        )
+        sat = _sat(r)  # the SAT engine enumerates no states: no figures to show
+        row = [
+            o.spec.name,
+            o.spec.kind,
+            o.verdict.upper(),
+            f"{r.states:,}" if r and not sat else "-",
+            f"{r.transitions:,}" if r and not sat else "-",
+            f"{r.seconds:.2f}" if r else "-",
+        ]
+        if with_engine:
+            row.append(_engine_cell(r) if r else "-")
+        rows.append(row)
     return rows
 
 
 def _print_outcomes(outcomes, *, states: str, header: str | None = None) -> None:
     if header:
         click.echo(header)
-    click.echo(table(["check", "kind", "verdict", "states", "transitions", "seconds"], _rows(outcomes), right=[3, 4, 5]))
+    # an engine column only when some check ran on the SAT engine (the usual table stays as it was)
+    with_engine = any(_sat(o.result) or (o.result and (o.result.details or {}).get("delegated")) for o in outcomes)
+    cols = ["check", "kind", "verdict", "states", "transitions", "seconds"] + (["engine"] if with_engine else [])
+    click.echo(table(cols, _rows(outcomes, with_engine), right=[3, 4, 5]))
     for o in outcomes:
         r = o.result
         if o.error:
