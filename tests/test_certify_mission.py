@@ -124,3 +124,19 @@ def test_repository_mission_baseline_certifies():
     assert r.exit_code == 0, r.output
     assert r.output.count("identical to the certified copies") == 2
     assert audit(ROOT / "reports" / "mission" / "certificate.json").valid
+
+
+def test_cli_diff_of_two_policies_on_the_joint_system(tmp_path):
+    (tmp_path / "m.txt").write_text(ONE_TASK)
+    new = tmp_path / "no-c4.toml"
+    new.write_text(CORRECTED.read_text().replace(C4, ""))
+    js = tmp_path / "d.json"
+    r = run("diff", CORRECTED, new, "--model", AUV, "--mission", tmp_path / "m.txt", "--quiet", "--json", js)
+    assert r.exit_code == 1, r.output
+    assert "in_h2o ctr_btr st_mup er_mup rst_mup" in r.output and "simulator:" in r.output
+    doc = json.loads(js.read_text())
+    assert doc["behaviour_changed"] and all(w["only_in"] == "old" and w["replayed"] for w in doc["witnesses"])
+    r = run("diff", CORRECTED, CORRECTED, "--model", AUV, "--mission", tmp_path / "m.txt", "--quiet")
+    assert r.exit_code == 0 and "L and Lm are the same on both sides" in r.output
+    r = run("diff", CORRECTED, new, "--model", AUV, "--quiet")
+    assert r.exit_code == 2 and "exactly two of --model, --policy and --mission" in r.output

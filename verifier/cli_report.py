@@ -100,24 +100,85 @@ def format_diff(d, old_loop=None, new_loop=None, *, max_events: int = 20) -> str
     return "\n".join(lines)
 
 
+def _materialise(ref: str, tmp: Path) -> Path:
+    """A file for ``ref``: the file itself, or ``REV:path`` written from ``git show`` into ``tmp``."""
+    import subprocess
+
+    from .errors import ModelError
+
+    p = Path(ref)
+    if p.exists() or ":" not in ref:
+        if not p.is_file():
+            raise ModelError("file not found", file=ref)
+        return p.resolve()
+    rev, path = ref.split(":", 1)
+    spec = f"{rev}:{path}" if path.startswith(("/", "./", "../")) else f"{rev}:./{path}"
+    try:
+        proc = subprocess.run(["git", "show", spec], capture_output=True, check=False, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise ModelError(f"cannot run git: {exc}", file=ref) from None
+    if proc.returncode != 0:
+        msg = proc.stderr.decode("utf-8", "replace").strip().splitlines()
+        raise ModelError(f"git show failed: {msg[-1] if msg else 'unknown error'}", file=ref)
+    out = tmp / f"{len(list(tmp.iterdir()))}-{Path(path).name}"
+    out.write_bytes(proc.stdout)
+    return out
+
+
+def _joint_diff(old, new, model, policy, mission, order, limits, prog):
+    """``verifier diff`` of two joint systems: OLD and NEW replace the one of model, policy, mission not given."""
+    from .mission_diff import JointSide, diff_joint
+
+    given = {"model": model, "policy": policy, "mission": mission}
+    missing = [k for k, v in given.items() if v is None]
+    if len(missing) != 1:
+        raise click.UsageError("for a joint-system diff give exactly two of --model, --policy and --mission; "
+                               "OLD and NEW are then the third (files or REV:path)")
+    role = missing[0]
+    opts = {} if not order else {"order": [order]}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        base = {k: _materialise(v, tmp) for k, v in given.items() if v is not None}
+        sides = []
+        for ref in (old, new):
+            files = dict(base, **{role: _materialise(ref, tmp)})
+            sides.append(JointSide(files["model"], files["policy"], files["mission"], opts,
+                                   f"{ref} ({role}; joint system with {', '.join(f'{k} {given[k]}' for k in base)})"))
+        return diff_joint(sides[0], sides[1], limits=limits, progress=prog)
+
+
 @main.command("diff")
 @click.argument("old")
 @click.argument("new")
+@click.option("--model", "model_ref", default=None, help="Joint-system diff: the model (OLD and NEW are then policies or missions).")
+@click.option("--policy", "policy_ref", default=None, help="Joint-system diff: the mission-manager policy.")
+@click.option("--mission", "mission_ref", default=None, help="Joint-system diff: the mission file.")
+@click.option("--order", default=None, help="Joint-system diff: the phase order, e.g. 4,1,2,3 (default: optimal).")
 @click.option("--json", "json_out", is_flag=False, flag_value="-", default=None, metavar="[FILE]", help="JSON output (to stdout, or to FILE).")
 @_limit_options
-def diff_cmd(old, new, json_out, limit_states, timeout, quiet):
+def diff_cmd(old, new, model_ref, policy_ref, mission_ref, order, json_out, limit_states, timeout, quiet):
     """Behavioural difference of two models (files, or git revisions REV:path).
 
     Components added, removed and changed; shortest strings of L(S/G) and
     Lm(S/G) that one side has and the other has not, both directions; events
     newly enabled or disabled in reachable situations.  Exit 0 same
     behaviour, 1 behaviour changed, 2 bad input, 3 incomplete (a limit).
+
+    With two of --model, --policy, --mission, OLD and NEW are the third and
+    the two joint systems plants || supervisors || mission manager are
+    compared (L: what the controlled system can do, Lm: the runs that end
+    the mission); every witness is replayed by the reference simulator.
     """
     from .diff import closed_loop, diff_models, load_model_ref
 
-    mo, mn = load_model_ref(old), load_model_ref(new)
     prog = _progress(quiet or json_out == "-")
-    d = diff_models(mo, mn, limits=_limits(limit_states, timeout), progress=prog, old_label=old, new_label=new)
+    if model_ref or policy_ref or mission_ref:
+        d, lo, ln = _joint_diff(old, new, model_ref, policy_ref, mission_ref, order, _limits(limit_states, timeout), prog)
+        loops = (lo, ln)
+    else:
+        mo, mn = load_model_ref(old), load_model_ref(new)
+        d = diff_models(mo, mn, limits=_limits(limit_states, timeout), progress=prog, old_label=old, new_label=new)
+        loops = None
     prog.clear()
     code = EXIT_FAIL if d.behaviour_changed else (EXIT_UNKNOWN if not d.complete else EXIT_PASS)
     if json_out is not None:
@@ -127,7 +188,7 @@ def diff_cmd(old, new, json_out, limit_states, timeout, quiet):
         else:
             Path(json_out).write_text(text + "\n", encoding="utf-8")
     if json_out != "-":
-        click.echo(format_diff(d, closed_loop(mo), closed_loop(mn)))
+        click.echo(format_diff(d, *(loops or (closed_loop(mo), closed_loop(mn)))))
     sys.exit(code)
 
 
