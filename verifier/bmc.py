@@ -33,6 +33,7 @@ per step (interleaving semantics), so the depth is the trace length.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from pysat.solvers import Solver
 
@@ -45,6 +46,7 @@ from .encoding import (
     SafetyProblem,
     solve_until,
 )
+from .resources import Progress
 from .result import Verdict
 
 __all__ = ["Unrolling", "check_bmc"]
@@ -138,6 +140,7 @@ def check_bmc(
     deadline: float | None = None,
     solver: str = DEFAULT_SOLVER,
     lemmas: Lemmas = NO_LEMMAS,
+    progress: Callable[[Progress], None] | None = None,
 ) -> EngineResult:
     """Search for a shortest run to a state violating ``problem.good``.
 
@@ -154,6 +157,9 @@ def check_bmc(
     solver : str
     lemmas : Lemmas
         Invariants to add at every step (see :class:`Unrolling`).
+    progress : callable, optional
+        Called with a :class:`~verifier.resources.Progress` (phase ``sat:bmc``,
+        the bound, the clauses) after every bound.
 
     Returns
     -------
@@ -189,6 +195,8 @@ def check_bmc(
                     Verdict.FAIL, "bmc", k, u.clauses, run=r, seconds=time.monotonic() - t0, stats={"shortest": start == 0}
                 )
             proved = k
+            if progress is not None:
+                progress(Progress("sat:bmc", 0, 0, k, 0, time.monotonic() - t0, u.clauses))
         reason = (
             f"no counterexample up to depth {proved}"
             if proved == depth

@@ -42,6 +42,7 @@ property for ``k > 1`` is not an inductive invariant; its certificate records
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from pysat.solvers import Solver
 
@@ -56,6 +57,7 @@ from .encoding import (
     SafetyProblem,
     solve_until,
 )
+from .resources import Progress
 from .result import Verdict
 
 __all__ = ["check_kinduction", "simple_path_clauses"]
@@ -88,6 +90,7 @@ def check_kinduction(
     simple_path: bool = True,
     deadline: float | None = None,
     solver: str = DEFAULT_SOLVER,
+    progress: Callable[[Progress], None] | None = None,
 ) -> EngineResult:
     """Prove ``problem.good`` invariant by k-induction, or find a shortest counterexample.
 
@@ -102,6 +105,9 @@ def check_kinduction(
         Add the pairwise distinctness constraints (required for completeness).
     deadline : float, optional
     solver : str
+    progress : callable, optional
+        Called with a :class:`~verifier.resources.Progress` (phase ``sat:kind``,
+        ``k``, the clauses) after every ``k`` tried.
 
     Returns
     -------
@@ -177,6 +183,8 @@ def check_kinduction(
                     )
                 add([[-act]])
                 p_prev = k
+                if progress is not None:
+                    progress(Progress("sat:kind", 0, 0, k, 0, time.monotonic() - t0, base.clauses + n_step))
             reached = p_prev if p_prev is not None else 0
             timed_out = deadline is not None and time.monotonic() >= deadline
             reason = (

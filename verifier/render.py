@@ -88,8 +88,11 @@ class ProgressPrinter:
         if now - self._last < self.interval:
             return
         self._last = now
-        rate = p.states / p.seconds if p.seconds > 0 else 0.0
-        msg = f"[{p.phase}] depth {p.depth}  {p.states:,} states  {p.transitions:,} transitions  {rate:,.0f} states/s"
+        if p.clauses and not p.states:  # a SAT engine: bound or frame, clauses, time
+            msg = f"[{p.phase}] depth {p.depth}  {p.clauses:,} clauses  {p.seconds:.1f} s"
+        else:
+            rate = p.states / p.seconds if p.seconds > 0 else 0.0
+            msg = f"[{p.phase}] depth {p.depth}  {p.states:,} states  {p.transitions:,} transitions  {rate:,.0f} states/s"
         self.stream.write("\r" + msg[:150].ljust(100))
         self.stream.flush()
         self._shown = True

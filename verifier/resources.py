@@ -70,6 +70,8 @@ class Progress:
     depth: int
     frontier: int
     seconds: float
+    #: SAT engines: clauses given to the solvers so far (they enumerate no states)
+    clauses: int = 0
 
 
 @dataclass(frozen=True)
