@@ -182,6 +182,7 @@ def _with_engine(spec, ctx, kind: str, explicit: Callable[[], Result], plants, s
         timeout=ctx.timeout,
         certificate_path=cert,
         model_file=spec.model,
+        progress=ctx.progress,
     )
 
 

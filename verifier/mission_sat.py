@@ -157,7 +157,7 @@ def run_sat(spec, model, ctx, t0: float, note: dict | None = None):
     step_clauses = enc.step_size()
     enc_seconds = time.monotonic() - t_enc
     deadline = None if opts.timeout is None else t0 + opts.timeout
-    er = ENGINES[method](problem, opts, deadline)
+    er = ENGINES[method](problem, opts, deadline, progress=ctx.progress)
     details.update({
         "engine": "sat", "method": er.method, "depth": er.depth, "clauses": er.clauses, "certificate": None,
         "solver": opts.solver, "step_clauses": step_clauses, "encoding_seconds": round(enc_seconds, 3),

@@ -79,6 +79,7 @@ from .encoding import (
 from .errors import VerifierError
 from .ic3 import check_ic3, shrink_invariant
 from .induction import check_kinduction
+from .resources import Progress
 from .result import Result, Verdict
 
 __all__ = [
@@ -224,23 +225,24 @@ def _lemmas(problem: SafetyProblem, opts: SatOptions, deadline) -> Lemmas:
     )
 
 
-def _run_bmc(problem, opts, deadline, lem=None) -> EngineResult:
+def _run_bmc(problem, opts, deadline, lem=None, progress=None) -> EngineResult:
     if lem is None:
         lem = _lemmas(problem, opts, deadline) if opts.bmc_lemmas else NO_LEMMAS
-    r = check_bmc(problem, depth=opts.depth, deadline=deadline, solver=opts.solver, lemmas=lem)
+    r = check_bmc(problem, depth=opts.depth, deadline=deadline, solver=opts.solver, lemmas=lem, progress=progress)
     return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
 
-def _run_kind(problem, opts, deadline, lem=None) -> EngineResult:
+def _run_kind(problem, opts, deadline, lem=None, progress=None) -> EngineResult:
     if lem is None:
         lem = _lemmas(problem, opts, deadline)
     r = check_kinduction(
-        problem, max_k=max(opts.depth, 1), lemmas=lem, simple_path=opts.simple_path, deadline=deadline, solver=opts.solver
+        problem, max_k=max(opts.depth, 1), lemmas=lem, simple_path=opts.simple_path, deadline=deadline, solver=opts.solver,
+        progress=progress,
     )
     return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
 
-def _run_ic3(problem, opts, deadline, lem=None) -> EngineResult:
+def _run_ic3(problem, opts, deadline, lem=None, progress=None) -> EngineResult:
     if lem is None:
         lem = _lemmas(problem, opts, deadline)
     r = check_ic3(
@@ -254,21 +256,22 @@ def _run_ic3(problem, opts, deadline, lem=None) -> EngineResult:
     return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
 
-def _run_auto(problem, opts, deadline) -> EngineResult:
+def _run_auto(problem, opts, deadline, progress=None) -> EngineResult:
     t0 = time.monotonic()
     lem = _lemmas(problem, opts, deadline) if opts.bmc_lemmas else None
     blem = lem if opts.bmc_lemmas else NO_LEMMAS
     d0 = min(opts.auto_bmc_depth, opts.depth)
-    b = check_bmc(problem, depth=d0, deadline=deadline, solver=opts.solver, lemmas=blem)
+    b = check_bmc(problem, depth=d0, deadline=deadline, solver=opts.solver, lemmas=blem, progress=progress)
     clauses = b.clauses
     if b.verdict is Verdict.FAIL or b.depth < d0:  # a counterexample, or a timeout during BMC
         return replace(b, method="auto:bmc", seconds=time.monotonic() - t0, stats=dict(b.stats, lemmas=len(blem)))
     if lem is None:
         lem = _lemmas(problem, opts, deadline)
-    r = _run_ic3(problem, opts, deadline, lem)
+    r = _run_ic3(problem, opts, deadline, lem, progress=progress)
     clauses += r.clauses
     if r.verdict is Verdict.FAIL and len(r.run) > d0 + 1:
-        s = check_bmc(problem, depth=len(r.run) - 1, start=d0 + 1, deadline=deadline, solver=opts.solver, lemmas=blem)
+        s = check_bmc(problem, depth=len(r.run) - 1, start=d0 + 1, deadline=deadline, solver=opts.solver, lemmas=blem,
+                      progress=progress)
         clauses += s.clauses
         if s.verdict is Verdict.FAIL:
             stats = dict(r.stats, shortest=True, ic3_length=len(r.run))
@@ -282,7 +285,7 @@ def _run_auto(problem, opts, deadline) -> EngineResult:
     return replace(r, method="auto:ic3", clauses=clauses, seconds=time.monotonic() - t0, stats=dict(r.stats, bmc_depth=d0))
 
 
-#: The registry: method -> ``f(problem, options, deadline) -> EngineResult``.
+#: The registry: method -> ``f(problem, options, deadline, progress=None) -> EngineResult``.
 ENGINES: dict[Method, Callable[[SafetyProblem, SatOptions, float | None], EngineResult]] = {
     Method.AUTO: _run_auto,
     Method.BMC: _run_bmc,
@@ -307,11 +310,12 @@ def _enum(cls, value, what):
         ) from None
 
 
-def run_method(problem: SafetyProblem, method: Method | str = Method.AUTO, options: SatOptions | None = None) -> EngineResult:
+def run_method(problem: SafetyProblem, method: Method | str = Method.AUTO, options: SatOptions | None = None,
+               progress=None) -> EngineResult:
     """Run one registered method on a built problem (no certificate, no Result)."""
     opts = options or SatOptions()
     m = _enum(Method, method, "method")
-    return ENGINES[m](problem, opts, _deadline(opts, time.monotonic()))
+    return ENGINES[m](problem, opts, _deadline(opts, time.monotonic()), progress=progress)
 
 
 def check_sat(
@@ -326,6 +330,7 @@ def check_sat(
     certificate_path: str | Path | None = None,
     model_file: str | Path | None = None,
     options: SatOptions | None = None,
+    progress: Callable[[Progress], None] | None = None,
 ) -> Result:
     """Check a safety property of ``plants || specs`` with the SAT engine.
 
@@ -353,6 +358,9 @@ def check_sat(
         in the certificate; without it the components are embedded.
     options : SatOptions, optional
         Further options; ``depth`` and ``timeout`` given here override it.
+    progress : callable, optional
+        Called with a :class:`~verifier.resources.Progress` (phase ``sat:bmc``,
+        ``sat:kind``, ...; the bound and the clauses) as the engines go.
 
     Returns
     -------
@@ -388,7 +396,7 @@ def check_sat(
         return _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file)
     problem = make_problem(PropertyKind(ck.value), plants, specs, predicate=predicate)
     deadline = _deadline(opts, t0)
-    er = ENGINES[m](problem, opts, deadline)
+    er = ENGINES[m](problem, opts, deadline, progress=progress)
     return _to_result(problem, er, opts, t0, certificate_path, model_file, predicate)
 
 
@@ -448,7 +456,7 @@ def _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file) -> Re
     comps = plants + specs
     problem = make_problem(PropertyKind.DEADLOCK, comps)
     deadline = _deadline(opts, t0)
-    er = ENGINES[m](problem, opts, deadline)
+    er = ENGINES[m](problem, opts, deadline, progress=progress)
     if er.verdict is Verdict.FAIL:
         return _to_result(problem, er, opts, t0, None, model_file, None)
     limits = Limits(deadline=deadline) if deadline is not None else Limits()
