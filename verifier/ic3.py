@@ -24,9 +24,14 @@ implementation IC3ref (``IC3.cpp``).  IC3 keeps a sequence of frames
   an obligation one level down; a predecessor in ``F_0`` is a counterexample.
   A blocked obligation is re-enqueued one level up (heuristic, Een et al.).
 * :meth:`IC3.generalize` -- the unsat core of the primed cube (required for
-  efficiency), then ``down``-style literal dropping with a budget of failed
-  attempts (IC3ref's ``mic`` with ``micAttempts``, heuristic), then the clause
-  is pushed to the highest level where it is still relatively inductive.
+  efficiency), then literal dropping (:meth:`IC3.mic`, IC3ref's ``mic`` with
+  ``micAttempts``, heuristic): atoms are tried lowest activity first (an
+  atom's activity counts the learnt cubes it occurs in, decayed by 0.99 per
+  cube; IC3ref's literal order), each attempt a :meth:`IC3.ctg_down`
+  (Hassan, Bradley, Somenzi, "Better generalization in IC3", FMCAD 2013):
+  a counterexample to generalisation is *joined* into the cube, or, with
+  ``max_ctgs > 0``, blocked first if it is inductive one frame down; then the
+  clause is pushed to the highest level where it is still relatively inductive.
 * :meth:`IC3.propagate` -- clause pushing: a clause of ``F_i`` whose primed
   copy follows from ``F_i ∧ T`` moves to ``F_{i+1}``.
 
@@ -48,11 +53,22 @@ Limitations (roughly in descending order)
 ------------------------------------------
 * Predecessor lifting is structural and per event (:meth:`IC3.lift_predecessor`):
   a component is either fixed or free in a cube, never "in one of these
-  states", so a lifted cube can be larger than necessary.
-* No counterexamples to generalisation (CTGs, Hassan et al. 2013).
+  states", so a lifted cube can be larger than necessary (no core-based
+  lifting through the transition relation: it would have to keep the event
+  enabled in every state of the cube, the relation being partial).
+* CTG *blocking* is off by default (``max_ctgs=0``; IC3ref uses 3): measured
+  on the benchmark set (docs/sat.md) it makes IC3 slower, ``tline_6``
+  controllability ``unknown`` after 30 s and a mission proof 2.5 times
+  slower; the joins of ``ctg_down`` are kept (they turn ``dreitueren``
+  deadlock freedom from ``unknown`` into a 0.6 s proof).
+* Deep, wide state spaces whose invariant is not local (deadlock freedom of
+  ``ipc_lswitch_sup``, ``tline_6``, ``agv`` without lemmas) still stay
+  ``unknown`` after 30 s; the joins slow the mission ``no-stall`` proof.
 * Counterexamples are not shortest; :mod:`verifier.sat_engine` re-runs BMC
   up to their length to shorten them.
-* The literal order of generalisation is fixed (IC3ref uses activity).
+* The assumption order of consecution queries is the atoms' order (activity
+  order, either way, measured slower with CaDiCaL); pushed clauses are not
+  core-reduced (IC3ref does; measured without effect here); no frame ``k+1``.
 """
 
 from __future__ import annotations
@@ -105,6 +121,14 @@ class IC3:
     max_frames : int
     mic_attempts : int
         Failed literal-dropping attempts before generalisation stops (IC3ref: 3).
+    max_ctgs : int
+        CTGs blocked in a row in one :meth:`ctg_down` before joining (IC3ref's
+        ``maxCTGs`` is 3; 0 here, measured better: joins only).
+    ctg_depth : int
+        Recursion depth of :meth:`mic` up to which :meth:`ctg_down` handles
+        CTGs (IC3ref's ``maxDepth``: 1); 0 is plain ``down`` without joins.
+    activity : bool
+        Drop low-activity atoms first (IC3ref's literal order); else atom order.
     lift : bool
         Lift predecessors to cubes (:meth:`lift_predecessor`, heuristic).
     """
@@ -118,6 +142,9 @@ class IC3:
         deadline: float | None = None,
         max_frames: int = 200,
         mic_attempts: int = 3,
+        max_ctgs: int = 0,
+        ctg_depth: int = 1,
+        activity: bool = True,
         lift: bool = True,
     ):
         self.problem = problem
@@ -127,6 +154,11 @@ class IC3:
         self.deadline = deadline
         self.max_frames = max_frames
         self.mic_attempts = mic_attempts
+        self.max_ctgs = max_ctgs
+        self.ctg_depth = ctg_depth
+        self.use_activity = activity
+        self.activity: dict = {}  # atom -> activity (IC3ref's HeuristicLitOrder, decayed by bump growth)
+        self._bump = 1.0
         self.lemmas = tuple(lemmas.cubes)
         self.init = enc.initial_state()
         self.p0, pdefs = enc.formula(problem.good, 0)
@@ -140,7 +172,7 @@ class IC3:
         self.solvers: list[Solver] = []
         self.frames: list[list[frozenset]] = [[]]  # frames[i]: cubes blocked at level i (delta)
         self.k = 0
-        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0}
+        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0, "ctgs": 0, "joins": 0}
         self._act = itertools.count()
         lift = enc.constants() + enc.valid(0) + pdefs + [enc.clause_lits(cb, 0) for cb in self.lemmas]
         self.lifter = Solver(name=solver, bootstrap_with=lift)
@@ -258,35 +290,117 @@ class IC3:
                 return g | {a}
         raise AssertionError("IC3: cube contains the initial state")  # pragma: no cover
 
+    def _order(self, cube) -> list:
+        """The atoms of ``cube``, lowest activity first (IC3ref: drop rarely blocked literals first)."""
+        if not self.use_activity:
+            return sorted(cube)
+        act = self.activity
+        return sorted(cube, key=lambda a: (act.get(a, 0.0), a))
+
+    def _bump_cube(self, cube) -> None:
+        """Bump the atoms of a learnt cube (IC3ref's ``updateLitOrder``; decay 0.99 per cube)."""
+        if not self.use_activity:
+            return
+        act = self.activity
+        for a in cube:
+            act[a] = act.get(a, 0.0) + self._bump
+        self._bump /= 0.99
+        if self._bump > 1e100:  # rescale (same order, no overflow)
+            for a in act:
+                act[a] *= 1e-100
+            self._bump *= 1e-100
+
     def generalize(self, level: int, cube: frozenset, core: frozenset) -> frozenset:
         """A small sub-cube of ``cube`` whose clause is inductive relative to ``F_{level-1}``."""
-        g = self._fix_init(core, cube)
+        return self.mic(level - 1, self._fix_init(core, cube), 1)
+
+    def mic(self, level: int, cube: frozenset, depth: int) -> frozenset:
+        """Drop atoms of ``cube`` (inductive relative to ``F_level``) while it stays so.
+
+        IC3ref's ``mic``: atoms are tried lowest activity first; each attempt
+        is a :meth:`ctg_down`; ``mic_attempts`` failures in a row stop it
+        (heuristic).  The result is inductive relative to ``F_level`` as
+        strengthened by the CTG clauses learnt on the way.
+        """
+        g = self._order(cube)
         fails = 0
-        for a in sorted(g):
-            if fails >= self.mic_attempts or len(g) <= 1:
-                break
-            if a not in g:
-                continue
-            cand = g - {a}
+        i = 0
+        while i < len(g) and len(g) > 1 and fails < self.mic_attempts:
+            cand = g[:i] + g[i + 1 :]
             if self._contains_init(cand):
+                i += 1
                 continue
-            ok, c2 = self.consecution(level - 1, cand)
+            ok, got = self.ctg_down(level, cand, i, depth)
             if ok:
-                g = self._fix_init(c2, cand)
+                keep = set(got)
+                g = [a for a in g if a in keep]
                 self.stats["mic_drops"] += 1
                 fails = 0
             else:
                 fails += 1
-        return g
+                i += 1
+        return frozenset(g)
+
+    def ctg_down(self, level: int, cube: list, keep_to: int, depth: int) -> tuple[bool, list]:
+        """IC3ref's ``ctgDown`` (Hassan, Bradley, Somenzi, FMCAD 2013): make ``cube`` inductive relative to ``F_level``.
+
+        A predecessor ``s`` of the cube in ``F_level`` (a counterexample to
+        generalisation) that is itself blocked relative to ``F_{level-1}`` is
+        generalised (:meth:`mic`, one recursion level deeper), pushed and
+        learnt, at most ``max_ctgs`` times in a row; otherwise the cube is
+        *joined* with ``s`` (only the atoms ``s`` agrees with are kept, so
+        ``s`` is no longer outside the cube), unless that drops an atom
+        before ``keep_to`` (one that already failed to be dropped).  Returns
+        ``(True, sub-cube)`` (the core-reduced cube, inductive relative to the
+        strengthened ``F_level``, initial state excluded) or ``(False, cube)``.
+        """
+        ctgs = 0
+        while True:
+            if self._contains_init(cube):
+                return False, cube
+            ok, info = self.consecution(level, frozenset(cube))
+            if ok:
+                core = self._fix_init(info, frozenset(cube))
+                return True, [a for a in cube if a in core]
+            if depth > self.ctg_depth:
+                return False, cube
+            ctg = info[0]
+            if ctgs < self.max_ctgs and level > 1 and not self._contains_init(ctg):
+                ok2, core2 = self.consecution(level - 1, ctg)
+                if ok2:
+                    ctgs += 1
+                    self.stats["ctgs"] += 1
+                    g = self._fix_init(core2, ctg)
+                    j = level
+                    while j < self.k:
+                        ok3, _ = self.consecution(j, g)
+                        if not ok3:
+                            break
+                        j += 1
+                    g = self.mic(j - 1, g, depth + 1)
+                    self.add_cube(g, j)
+                    continue
+            # join: keep the atoms the CTG agrees with
+            ctgs = 0
+            state = dict(ctg)
+            joined = []
+            for idx, (c, q) in enumerate(cube):
+                if state.get(c) == q:
+                    joined.append((c, q))
+                elif idx < keep_to:
+                    return False, cube
+            self.stats["joins"] += 1
+            cube = joined
 
     def add_cube(self, cube: frozenset, level: int) -> None:
-        """Block ``cube`` at ``level`` (and so at every level below)."""
+        """Block ``cube`` at ``level`` (and so at every level below); bump its atoms' activity."""
         for i in range(1, level + 1):
             fr = self.frames[i]
             # subsumption (heuristic): drop cubes of lower levels containing this one
             if any(cube <= other for other in fr):
                 fr[:] = [o for o in fr if not cube <= o]
         self.frames[level].append(cube)
+        self._bump_cube(cube)
         cl = self.enc.clause_lits(cube, 0)
         for i in range(1, level + 1):
             self.solvers[i].add_clause(cl)
@@ -417,8 +531,14 @@ def check_ic3(
     solver: str = DEFAULT_SOLVER,
     max_frames: int = 200,
     mic_attempts: int = 3,
+    max_ctgs: int = 0,
+    ctg_depth: int = 1,
+    activity: bool = True,
 ) -> EngineResult:
     """Prove ``problem.good`` invariant with IC3, or find a counterexample.
+
+    ``mic_attempts``, ``max_ctgs``, ``ctg_depth`` and ``activity`` are the
+    generalisation parameters of :class:`IC3`.
 
     Returns
     -------
@@ -428,7 +548,17 @@ def check_ic3(
         necessarily shortest); UNKNOWN on timeout or ``max_frames``.
     """
     t0 = time.monotonic()
-    ic3 = IC3(problem, lemmas=lemmas, solver=solver, deadline=deadline, max_frames=max_frames, mic_attempts=mic_attempts)
+    ic3 = IC3(
+        problem,
+        lemmas=lemmas,
+        solver=solver,
+        deadline=deadline,
+        max_frames=max_frames,
+        mic_attempts=mic_attempts,
+        max_ctgs=max_ctgs,
+        ctg_depth=ctg_depth,
+        activity=activity,
+    )
     try:
         verdict, info = ic3.check()
         stats = dict(ic3.stats, frames=ic3.k, lemmas=len(ic3.lemmas))
