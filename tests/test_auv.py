@@ -5,7 +5,6 @@ thesis's Table 4.2 with its documented corrections); the model file is built
 independently from the transition lists by models/auv/build_auv.py.
 """
 
-import subprocess
 import sys
 
 import pytest
@@ -15,7 +14,7 @@ from verifier.language import check_equivalence
 from verifier.modular import check_nonconflict, local_modular_synthesis
 from verifier.nonblocking import check_nonblocking
 from verifier.synthesis import supcon
-from verifier.wmod import read_wmod, wmod_bytes
+from verifier.wmod import wmod_bytes
 
 from conftest import AUV, ROOT
 

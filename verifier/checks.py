@@ -22,7 +22,7 @@ from .errors import VerifierError
 from .model import Model
 from .properties import CheckSpec
 from .resources import Limits, Progress
-from .result import Counterexample, Result, Verdict
+from .result import Result, Verdict
 from .trace import check_counterexample
 
 __all__ = ["Outcome", "Context", "run_check", "RUNNERS", "load_model"]

@@ -40,7 +40,6 @@ def _machine() -> str:
 def bench_cmd(suites, n, no_faudes, timeout, as_json):
     """Run benchmark suites (default: auv and buffer); each case in a fresh process."""
     suites = suites or ("auv", "buffer")
-    rows = []
     results = []
     if not as_json:
         click.echo(f"machine: {_machine()}; Python {platform.python_version()}")

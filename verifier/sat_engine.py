@@ -393,7 +393,7 @@ def check_sat(
     opts = replace(options or SatOptions(), depth=depth, timeout=timeout)
     plants, specs = tuple(plants), tuple(specs)
     if ck is CheckKind.NONBLOCKING:
-        return _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file)
+        return _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file, progress)
     problem = make_problem(PropertyKind(ck.value), plants, specs, predicate=predicate)
     deadline = _deadline(opts, t0)
     er = ENGINES[m](problem, opts, deadline, progress=progress)
@@ -449,7 +449,7 @@ def _to_result(problem, er: EngineResult, opts, t0, certificate_path, model_file
     return Result(Verdict.UNKNOWN, 0, 0, seconds, reason=er.reason, details=details)
 
 
-def _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file) -> Result:
+def _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file, progress=None) -> Result:
     from .nonblocking import check_nonblocking
     from .resources import Limits
 
@@ -460,7 +460,7 @@ def _nonblocking(plants, specs, m, opts, t0, certificate_path, model_file) -> Re
     if er.verdict is Verdict.FAIL:
         return _to_result(problem, er, opts, t0, None, model_file, None)
     limits = Limits(deadline=deadline) if deadline is not None else Limits()
-    ex = check_nonblocking(comps, limits=limits)
+    ex = check_nonblocking(comps, limits=limits, progress=progress)
     details = dict(ex.details)
     details.update(
         engine="sat",
