@@ -76,6 +76,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pysat.solvers import Solver
@@ -90,6 +91,7 @@ from .encoding import (
     Timeout,
     solve_until,
 )
+from .resources import Progress
 from .result import Verdict
 
 __all__ = ["IC3", "check_ic3", "shrink_invariant"]
@@ -146,9 +148,12 @@ class IC3:
         ctg_depth: int = 1,
         activity: bool = True,
         lift: bool = True,
+        progress: Callable[[Progress], None] | None = None,
     ):
         self.problem = problem
         self.lift = lift
+        self.progress = progress
+        self._t0 = time.monotonic()
         self.enc = enc = problem.encoding
         self.solver_name = solver
         self.deadline = deadline
@@ -514,6 +519,8 @@ class IC3:
                     return Verdict.UNKNOWN, f"frame limit {self.max_frames} reached"
                 self._new_frame()
                 self.k += 1
+                if self.progress is not None:
+                    self.progress(Progress("sat:ic3", 0, 0, self.k, 0, time.monotonic() - self._t0, self.clauses))
                 level = self.propagate()
                 if level is not None:
                     return Verdict.PASS, self.invariant(level + 1)
@@ -534,11 +541,14 @@ def check_ic3(
     max_ctgs: int = 0,
     ctg_depth: int = 1,
     activity: bool = True,
+    progress: Callable[[Progress], None] | None = None,
 ) -> EngineResult:
     """Prove ``problem.good`` invariant with IC3, or find a counterexample.
 
     ``mic_attempts``, ``max_ctgs``, ``ctg_depth`` and ``activity`` are the
-    generalisation parameters of :class:`IC3`.
+    generalisation parameters of :class:`IC3`; ``progress`` is called with a
+    :class:`~verifier.resources.Progress` (phase ``sat:ic3``, the frame, the
+    clauses) whenever a frame is opened.
 
     Returns
     -------
@@ -558,6 +568,7 @@ def check_ic3(
         max_ctgs=max_ctgs,
         ctg_depth=ctg_depth,
         activity=activity,
+        progress=progress,
     )
     try:
         verdict, info = ic3.check()

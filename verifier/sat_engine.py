@@ -252,6 +252,7 @@ def _run_ic3(problem, opts, deadline, lem=None, progress=None) -> EngineResult:
         solver=opts.solver,
         max_frames=max(opts.depth, 1),
         mic_attempts=opts.mic_attempts,
+        progress=progress,
     )
     return replace(r, stats=dict(r.stats, lemmas=len(lem), lemma_seconds=round(lem.seconds, 4)))
 
