@@ -127,7 +127,7 @@ def _print_outcomes(outcomes, *, states: str, header: str | None = None) -> None
 def _common_limits(f):
     f = click.option("--limit-states", type=click.IntRange(min=1), default=None, help="Stop with 'unknown' (exit 3) beyond this many states.")(f)
     f = click.option("--timeout", type=click.FloatRange(min=0), default=None, help="Seconds per check before 'unknown' (exit 3).")(f)
-    f = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")(f)
+    f = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr (with --json FILE: no table on stdout either).")(f)
     f = click.option("--states", "states_mode", type=STATES_CHOICE, default="changed", show_default=True, help="Component states shown per counterexample step.")(f)
     return f
 
