@@ -370,7 +370,12 @@ class _Checker:
             out.append([-b, -v] if self.kind == "invariant" else [-b, v])
         return b, out
 
-    def _tseitin(self, node, t):
+    def _tseitin(self, node, t, leaf=None):
+        """``(literal, clauses)`` of predicate AST ``node`` at time ``t`` (full equivalences).
+
+        ``leaf(n)``, if given, may return the literals whose disjunction a leaf
+        node stands for (``None``: the node is an automaton test, handled here).
+        """
         index = {a.name: c for c, a in enumerate(self.comps)}
         clauses = []
 
@@ -392,14 +397,16 @@ class _Checker:
                     clauses.append([-v] + kids)
                     clauses.extend([v, -k] for k in kids)
                 return v
-            c = index[n[1]]
-            a = self.comps[c]
-            if tag == "marked":
-                qs = [q for q in range(a.n_states) if a.marked[q]]
-            else:
-                names = set(n[2])
-                qs = [q for q in range(a.n_states) if (a.states[q] in names) != n[3]]
-            atoms = [self.atom(c, q, t) for q in qs]
+            atoms = leaf(n) if leaf is not None else None
+            if atoms is None:
+                c = index[n[1]]
+                a = self.comps[c]
+                if tag == "marked":
+                    qs = [q for q in range(a.n_states) if a.marked[q]]
+                else:
+                    names = set(n[2])
+                    qs = [q for q in range(a.n_states) if (a.states[q] in names) != n[3]]
+                atoms = [self.atom(c, q, t) for q in qs]
             clauses.append([-v] + atoms)
             clauses.extend([v, -x] for x in atoms)
             return v

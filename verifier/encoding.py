@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -95,6 +95,7 @@ __all__ = [
     "marked_formula",
     "plants_first",
     "predicate_formula",
+    "ast_formula",
     "small_product_reachable",
     "solve_until",
     "subproduct_lemmas",
@@ -655,9 +656,9 @@ def _deadlock_free_formula(enc: Encoding) -> Formula:
     return f_or([marked_formula(enc)] + [enabled_formula(enc, j) for j in range(len(enc.events))])
 
 
-def predicate_formula(enc: Encoding, pred: Bound) -> Formula:
-    """The formula of a predicate bound to ``enc.components``."""
-    index = {n: c for c, n in enumerate(enc.names)}
+def ast_formula(ast, leaf: Callable[[tuple], Formula]) -> Formula:
+    """The formula of a predicate AST (:mod:`verifier.predicate`): ``const``, ``not``,
+    ``and`` and ``or`` nodes here, every other node through ``leaf``."""
 
     def walk(node) -> Formula:
         tag = node[0]
@@ -669,15 +670,25 @@ def predicate_formula(enc: Encoding, pred: Bound) -> Formula:
             return f_and(walk(n) for n in node[1])
         if tag == "or":
             return f_or(walk(n) for n in node[1])
+        return leaf(node)
+
+    return walk(ast)
+
+
+def predicate_formula(enc: Encoding, pred: Bound) -> Formula:
+    """The formula of a predicate bound to ``enc.components``."""
+    index = {n: c for c, n in enumerate(enc.names)}
+
+    def leaf(node) -> Formula:
         c = index[node[1]]
         a = enc.components[c]
-        if tag == "marked":
+        if node[0] == "marked":
             return f_in(c, np.flatnonzero(a.marked), a.n_states)
         qs = [a.state_index(v) for v in node[2]]
         f = f_in(c, qs, a.n_states)
         return f_not(f) if node[3] else f
 
-    return walk(pred.ast)
+    return ast_formula(pred.ast, leaf)
 
 
 @dataclass

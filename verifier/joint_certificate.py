@@ -249,55 +249,18 @@ class _JointChecker:
         return b, out
 
     def _tseitin(self, ast):
+        """The predicate at time 0: the product checker's encoding, manager variables as manager atoms."""
         from .policy import MANAGER_VARIABLES
 
-        index = {a.name: c for c, a in enumerate(self.comps)}
         variables = [self.mgr.variables_of(m) for m in range(self.mgr.n_states)]
-        clauses = []
-        counter = [0]
 
-        def fresh():
-            counter[0] += 1
-            return self.pool.id(("pnode", counter[0]))
+        def manager_leaf(n):
+            if n[1] not in MANAGER_VARIABLES:
+                return None
+            vals, neg = set(n[2]), n[3]
+            return [self.xm(m, 0) for m in range(len(variables)) if (variables[m][n[1]] in vals) != neg]
 
-        def define_or(lits):
-            v = fresh()
-            clauses.append([-v] + lits)
-            clauses.extend([v, -x] for x in lits)
-            return v
-
-        def go(n):
-            tag = n[0]
-            if tag == "const":
-                v = fresh()
-                clauses.append([v] if n[1] else [-v])
-                return v
-            if tag == "not":
-                return -go(n[1])
-            if tag in ("and", "or"):
-                kids = [go(m) for m in n[1]]
-                v = fresh()
-                if tag == "and":
-                    clauses.extend([-v, k] for k in kids)
-                    clauses.append([v] + [-k for k in kids])
-                else:
-                    clauses.append([-v] + kids)
-                    clauses.extend([v, -k] for k in kids)
-                return v
-            name = n[1]
-            if name in MANAGER_VARIABLES:
-                vals, neg = set(n[2]), n[3]
-                return define_or([self.xm(m, 0) for m in range(len(variables)) if (variables[m][name] in vals) != neg])
-            c = index[name]
-            a = self.comps[c]
-            if tag == "marked":
-                qs = [q for q in range(a.n_states) if a.marked[q]]
-            else:
-                vals = set(n[2])
-                qs = [q for q in range(a.n_states) if (a.states[q] in vals) != n[3]]
-            return define_or([self.ck.atom(c, q, 0) for q in qs])
-
-        return go(ast), clauses
+        return self.ck._tseitin(ast, 0, leaf=manager_leaf)
 
 
 def validate_joint(cert: dict, path: Path, mdl, backend: str, checks: list, t0: float) -> Validation:

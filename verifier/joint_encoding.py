@@ -106,12 +106,11 @@ import numpy as np
 
 from .automaton import Automaton, ComponentKind
 from .encoding import (
-    F_FALSE,
-    F_TRUE,
     Encoding,
     Formula,
     PropertyKind,
     SafetyProblem,
+    ast_formula,
     f_and,
     f_in,
     f_not,
@@ -438,17 +437,8 @@ def joint_predicate_formula(enc: JointEncoding, pred: JointPredicate) -> Formula
     n_m = mgr.n_states
     variables = [mgr.variables_of(m) for m in range(n_m)]
 
-    def walk(node) -> Formula:
-        tag = node[0]
-        if tag == "const":
-            return F_TRUE if node[1] else F_FALSE
-        if tag == "not":
-            return f_not(walk(node[1]))
-        if tag == "and":
-            return f_and(walk(n) for n in node[1])
-        if tag == "or":
-            return f_or(walk(n) for n in node[1])
-        if tag == "var":
+    def leaf(node) -> Formula:
+        if node[0] == "var":
             _, name, vals, neg = node
             ms = [m for m in range(n_m) if (variables[m][name] in vals) != neg]
             return f_in(enc.mgr, ms, n_m)
@@ -460,7 +450,7 @@ def joint_predicate_formula(enc: JointEncoding, pred: JointPredicate) -> Formula
         f = f_in(ci, qs, a.n_states)
         return f_not(f) if neg else f
 
-    return walk(pred.ast)
+    return ast_formula(pred.ast, leaf)
 
 
 def stall_events(manager: Manager, plan) -> np.ndarray:
