@@ -75,6 +75,12 @@ def test_a_policy_change_fails_with_a_replayed_witness_unless_accepted(mission_b
     assert all(w["replayed"] and "simulator:" in w["reason"] for w in ws)
     short = min((w for w in ws if w["language"] == "L"), key=lambda w: w["length"])
     assert short["events"][-1] == "rst_mup" and "er_mup" in short["events"]
+    # the event changes say why the new side lacks the event: its manager no longer selects it
+    ev = {e["event"]: e for e in joint[0]["diff"]["events"]}
+    assert ev["rst_mup"]["change"] == "disabled" and ev["rst_mup"]["situations"] > 0
+    assert all(b["component"].startswith("the manager (mode ") and b["component"].endswith(": not selected)")
+               for b in ev["rst_mup"]["blocked_by_detail"])
+    assert sum(b["situations"] for b in ev["rst_mup"]["blocked_by_detail"]) == ev["rst_mup"]["situations"]
     r = run("certify", pp, "--baseline", cert, "--quiet", "--accept")
     assert r.exit_code == 0 and "changes accepted" in r.output
 
@@ -140,3 +146,9 @@ def test_cli_diff_of_two_policies_on_the_joint_system(tmp_path):
     assert r.exit_code == 0 and "L and Lm are the same on both sides" in r.output
     r = run("diff", CORRECTED, new, "--model", AUV, "--quiet")
     assert r.exit_code == 2 and "exactly two of --model, --policy and --mission" in r.output
+    r = run("diff", tmp_path / "none.toml", new, "--model", AUV, "--mission", tmp_path / "m.txt", "--quiet")
+    assert r.exit_code == 2 and "none.toml" in r.output and "file not found" in r.output
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[policy]\nname = 3\n")
+    r = run("diff", bad, new, "--model", AUV, "--mission", tmp_path / "m.txt", "--quiet")
+    assert r.exit_code == 2 and "bad.toml:1" in r.output and "needs a 'name'" in r.output

@@ -465,12 +465,8 @@ def compare(
         if bm is None:
             models.append(ModelChange(cm["path"], None, False, None, "not in the baseline (new model file)"))
             continue
-        copy = bdir / bm["copy"]
+        copy = _verified_copy(bdir, bm, baseline_path)
         note = "" if bm["path"] == cm["path"] else f"compared with the baseline's {bm['path']}"
-        if not copy.is_file():
-            raise CertificateFileError(f"{baseline_path}: the certified copy {bm['copy']} is missing")
-        if sha256_file(copy) != bm["sha256"]:
-            raise CertificateFileError(f"{baseline_path}: the certified copy {bm['copy']} does not have its recorded SHA-256")
         if cm.get("sha256") == bm["sha256"]:
             models.append(ModelChange(cm["path"], bm["copy"], True, None, note))
             continue
@@ -495,6 +491,16 @@ def compare(
     return Comparison(tuple(checks), tuple(models), accept, tuple(notes))
 
 
+def _verified_copy(base: Path, entry: Mapping[str, Any], what) -> Path:
+    """The certified copy of ``entry`` (a model or input of a certificate in ``base``), its hash checked."""
+    copy = base / entry["copy"]
+    if not copy.is_file():
+        raise CertificateFileError(f"{what}: the certified copy {entry['copy']} is missing")
+    if sha256_file(copy) != entry["sha256"]:
+        raise CertificateFileError(f"{what}: the certified copy {entry['copy']} does not have its recorded SHA-256")
+    return copy
+
+
 #: Check options that change a mission setup (besides the model, policy and mission files).
 SETUP_OPTIONS = ("order", "supervisors", "plants", "specs")
 
@@ -513,14 +519,7 @@ def _setup_of(cert: dict, cdir: Path, c: Mapping[str, Any], *, copies: bool, wha
     entries = [mods.get(c["model"]), ins.get(files["policy"]), ins.get(files["mission"])]
     if any(e is None for e in entries):
         raise CertificateFileError(f"{what}: check '{c['name']}' names an input that is not recorded")
-    key = "copy" if copies else "path"
-    paths = tuple(cdir / e[key] for e in entries)
-    if copies:
-        for e, p in zip(entries, paths):
-            if not p.is_file():
-                raise CertificateFileError(f"{what}: the certified copy {e['copy']} is missing")
-            if sha256_file(p) != e["sha256"]:
-                raise CertificateFileError(f"{what}: the certified copy {e['copy']} does not have its recorded SHA-256")
+    paths = tuple(_verified_copy(cdir, e, what) if copies else cdir / e["path"] for e in entries)
     opts = (c.get("spec") or {}).get("options", {})
     setup_opts = tuple((k, json.dumps(opts.get(k), sort_keys=True)) for k in SETUP_OPTIONS)
     return paths, tuple(e["sha256"] for e in entries), setup_opts, tuple(_display(p) for p in paths)
@@ -671,39 +670,18 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
     items: list[AuditItem] = []
     copies = {}
     for m in cert["models"]:
-        copy = base / m["copy"]
-        if not copy.is_file():
-            items.append(AuditItem(f"model {m['copy']}", "failed", "the certified copy is missing"))
+        copy = _audit_copy(base, m, "model", "", items)
+        if copy is None:
             continue
-        sha = sha256_file(copy)
-        if sha != m["sha256"]:
-            items.append(AuditItem(f"model {m['copy']}", "failed", f"SHA-256 {sha[:16]}... differs from the recorded {str(m['sha256'])[:16]}..."))
-            continue
-        items.append(AuditItem(f"model {m['copy']}", "ok", f"SHA-256 {sha[:16]}... as recorded"))
         try:
             copies[m["path"]] = (copy, read_wmod(copy))
         except VerifierError as exc:
             items.append(AuditItem(f"model {m['copy']}", "failed", f"cannot be read: {exc}"))
-        cur = base / m["path"]
-        if cur.is_file():
-            same = sha256_file(cur) == m["sha256"]
-            items.append(AuditItem(f"input {m['path']}", "note", "unchanged since certification" if same else "changed since certification (run verifier certify)"))
     inputs = {}
     for m in cert.get("inputs", []):
-        copy = base / m["copy"]
-        if not copy.is_file():
-            items.append(AuditItem(f"input {m['copy']}", "failed", "the certified copy is missing"))
-            continue
-        sha = sha256_file(copy)
-        if sha != m["sha256"]:
-            items.append(AuditItem(f"input {m['copy']}", "failed", f"SHA-256 {sha[:16]}... differs from the recorded {str(m['sha256'])[:16]}..."))
-            continue
-        items.append(AuditItem(f"input {m['copy']}", "ok", f"SHA-256 {sha[:16]}... as recorded ({m.get('role', 'file')})"))
-        inputs[m["path"]] = copy
-        cur = base / m["path"]
-        if cur.is_file():
-            same = sha256_file(cur) == m["sha256"]
-            items.append(AuditItem(f"input {m['path']}", "note", "unchanged since certification" if same else "changed since certification (run verifier certify)"))
+        copy = _audit_copy(base, m, "input", f" ({m.get('role', 'file')})", items)
+        if copy is not None:
+            inputs[m["path"]] = copy
     props = cert["properties"]
     pfile = base / str(props.get("path", ""))
     if pfile.is_file() and props.get("sha256"):
@@ -726,6 +704,24 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
     if rerun:
         items += _rerun_items(cert, copies, inputs)
     return Audit(str(path), tuple(items))
+
+
+def _audit_copy(base: Path, m: Mapping[str, Any], what: str, suffix: str, items: list) -> Path | None:
+    """Audit the certified copy of a model or input entry (hash), and note whether the original changed."""
+    copy = base / m["copy"]
+    if not copy.is_file():
+        items.append(AuditItem(f"{what} {m['copy']}", "failed", "the certified copy is missing"))
+        return None
+    sha = sha256_file(copy)
+    if sha != m["sha256"]:
+        items.append(AuditItem(f"{what} {m['copy']}", "failed", f"SHA-256 {sha[:16]}... differs from the recorded {str(m['sha256'])[:16]}..."))
+        return None
+    items.append(AuditItem(f"{what} {m['copy']}", "ok", f"SHA-256 {sha[:16]}... as recorded{suffix}"))
+    cur = base / m["path"]
+    if cur.is_file():
+        same = sha256_file(cur) == m["sha256"]
+        items.append(AuditItem(f"input {m['path']}", "note", "unchanged since certification" if same else "changed since certification (run verifier certify)"))
+    return copy
 
 
 def _mission_replay_item(c, copies, inputs) -> AuditItem:

@@ -102,8 +102,7 @@ def format_diff(d, old_loop=None, new_loop=None, *, max_events: int = 20) -> str
 
 def _materialise(ref: str, tmp: Path) -> Path:
     """A file for ``ref``: the file itself, or ``REV:path`` written from ``git show`` into ``tmp``."""
-    import subprocess
-
+    from .diff import git_show
     from .errors import ModelError
 
     p = Path(ref)
@@ -111,17 +110,8 @@ def _materialise(ref: str, tmp: Path) -> Path:
         if not p.is_file():
             raise ModelError("file not found", file=ref)
         return p.resolve()
-    rev, path = ref.split(":", 1)
-    spec = f"{rev}:{path}" if path.startswith(("/", "./", "../")) else f"{rev}:./{path}"
-    try:
-        proc = subprocess.run(["git", "show", spec], capture_output=True, check=False, timeout=60)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise ModelError(f"cannot run git: {exc}", file=ref) from None
-    if proc.returncode != 0:
-        msg = proc.stderr.decode("utf-8", "replace").strip().splitlines()
-        raise ModelError(f"git show failed: {msg[-1] if msg else 'unknown error'}", file=ref)
-    out = tmp / f"{len(list(tmp.iterdir()))}-{Path(path).name}"
-    out.write_bytes(proc.stdout)
+    out = tmp / f"{len(list(tmp.iterdir()))}-{Path(ref.split(':', 1)[1]).name}"
+    out.write_bytes(git_show(ref))
     return out
 
 

@@ -77,6 +77,7 @@ __all__ = [
     "diff_components",
     "closed_loop",
     "load_model_ref",
+    "git_show",
     "replay_string",
     "witness_steps",
     "confirm_witness",
@@ -279,6 +280,17 @@ def load_model_ref(ref: str | Path, *, cwd: str | Path | None = None) -> Model:
     p = Path(cwd or ".") / ref if not Path(ref).is_absolute() else Path(ref)
     if p.exists() or ":" not in ref:
         return read_wmod(p if cwd else ref)
+    return read_wmod(ref, data=git_show(ref, cwd=cwd))
+
+
+def git_show(ref: str, *, cwd: str | Path | None = None) -> bytes:
+    """The bytes of ``REV:path`` from git (a relative path is relative to ``cwd``).
+
+    Raises
+    ------
+    ModelError
+        git cannot run, or the revision or path is unknown.
+    """
     rev, path = ref.split(":", 1)
     spec = f"{rev}:{path}" if path.startswith(("/", "./", "../")) else f"{rev}:./{path}"
     try:
@@ -288,7 +300,7 @@ def load_model_ref(ref: str | Path, *, cwd: str | Path | None = None) -> Model:
     if proc.returncode != 0:
         msg = proc.stderr.decode("utf-8", "replace").strip().splitlines()
         raise ModelError(f"git show failed: {msg[-1] if msg else 'unknown error'}", file=ref)
-    return read_wmod(ref, data=proc.stdout)
+    return proc.stdout
 
 
 def closed_loop(model: Model) -> tuple[Automaton, ...]:

@@ -149,15 +149,14 @@ def _why(setup, joint_id: int, event: str) -> str:
     return ", ".join(f"{a} in {q}" for a, q in dis) if dis else "the plants"
 
 
-def _explain(ec, blocking_setup):
+def _explain(ec, blocking_setup, blocking_automaton: Automaton):
     """Regroup an event change's blockers (one per joint state) by the reason the other side lacks the event."""
     counts: dict[str, int] = {}
     for comp, state, n in ec.blocked_by:
-        try:
-            sid = int(state.split(" ", 1)[0][1:]) if comp == "joint" else None
-        except ValueError:
-            sid = None
-        why = _why(blocking_setup, sid, ec.event) if sid is not None else f"{comp} in {state}"
+        if comp == blocking_automaton.name:
+            why = _why(blocking_setup, blocking_automaton.state_index(state), ec.event)
+        else:  # "(absent)": the event is not in that model at all
+            why = f"{comp} in {state}" if state else comp
         counts[why] = counts.get(why, 0) + n
     ranked = tuple(sorted(((w, "", n) for w, n in counts.items()), key=lambda x: (-x[2], x[0])))
     return replace(ec, blocked_by=ranked)
@@ -182,7 +181,8 @@ def diff_joint(old: JointSide, new: JointSide, *, limits: Limits = NO_LIMITS,
     d = diff_models(Model.from_components("old", [ao]), Model.from_components("new", [an]),
                     limits=limits, progress=progress, old_label=old.label, new_label=new.label)
     # the one-automaton "component" change (its transitions by joint state id) says nothing the witnesses do not
-    d = replace(d, components=(), events=tuple(_explain(ec, so if ec.change == "enabled" else sn) for ec in d.events))
+    d = replace(d, components=(), events=tuple(
+        _explain(ec, so, ao) if ec.change == "enabled" else _explain(ec, sn, an) for ec in d.events))
     if d.witnesses:
         sim_ok = _simulatable(old) and _simulatable(new)
         ws = []
