@@ -16,9 +16,9 @@ freedom of plants || specifications) it measures
 * ``ic3``: IC3 without strengthening lemmas;
 * ``ic3+L``: IC3 with the lemmas (seconds include the lemmas); the frames (``depth``), the learnt clauses and the size of the
   shrunk invariant (:func:`verifier.ic3.shrink_invariant`, for both IC3
-  rows); for ``ic3+L`` the certificate is written through
-  :func:`verifier.sat_engine.check_sat` and validated with the checker's
-  backend (its time in ``check s``).
+  rows); for ``ic3+L`` the certificate of the measured proof is written
+  through :func:`verifier.sat_engine.result_of` and validated with the
+  checker's backend (its time in ``check s``).
 
 Seconds are wall-clock on this machine (one core), encoding included.
 """
@@ -40,7 +40,7 @@ from verifier.certificate import validate
 from verifier.encoding import NO_LEMMAS, make_problem, subproduct_lemmas
 from verifier.errors import VerifierError
 from verifier.ic3 import check_ic3, shrink_invariant
-from verifier.sat_engine import check_sat
+from verifier.sat_engine import result_of
 from verifier.wmod import read_wmod
 
 WATERS = ROOT.parent / "shared" / "benchmarks" / "waters"
@@ -66,10 +66,18 @@ def model_path(name: str) -> Path:
     return WATERS / f"{name}.wmod"
 
 
+def _row(base: dict, method: str, r, seconds: float, lem=None, lemma_s: float | None = None) -> dict:
+    row = dict(base, method=method, verdict=r.verdict.value, depth=r.depth, seconds=seconds, clauses=r.clauses)
+    if lem is not None:
+        row.update(lemma_seconds=lemma_s, lemmas=len(lem))
+    if method.startswith("ic3"):
+        row["learnt"] = r.stats.get("learnt")
+    return row
+
+
 def bench_one(name: str, kind: str, depth: int, timeout: float) -> list[dict]:
     path = model_path(name)
     m = read_wmod(path)
-    rows = []
     t0 = time.monotonic()
     problem = make_problem(kind, m.plants, m.specifications)
     build = time.monotonic() - t0
@@ -77,23 +85,14 @@ def bench_one(name: str, kind: str, depth: int, timeout: float) -> list[dict]:
 
     t = time.monotonic()
     r = check_bmc(problem, depth=depth, deadline=time.monotonic() + timeout)
-    rows.append(dict(base, method="bmc", verdict=r.verdict.value, depth=r.depth, seconds=time.monotonic() - t + build, clauses=r.clauses))
+    rows = [_row(base, "bmc", r, time.monotonic() - t + build)]
 
     t = time.monotonic()
     pr = make_problem(kind, m.plants, m.specifications)
     r = check_ic3(pr, lemmas=NO_LEMMAS, deadline=time.monotonic() + timeout)
-    row = dict(
-        base,
-        method="ic3",
-        verdict=r.verdict.value,
-        depth=r.depth,
-        seconds=time.monotonic() - t,
-        clauses=r.clauses,
-        learnt=r.stats.get("learnt"),
-    )
+    rows.append(_row(base, "ic3", r, time.monotonic() - t))
     if r.proof is not None:
-        row["invariant"] = len(shrink_invariant(pr, r.proof.cubes))
-    rows.append(row)
+        rows[-1]["invariant"] = len(shrink_invariant(pr, r.proof.cubes))
 
     t = time.monotonic()
     pr = make_problem(kind, m.plants, m.specifications)
@@ -101,34 +100,13 @@ def bench_one(name: str, kind: str, depth: int, timeout: float) -> list[dict]:
     lemma_s = time.monotonic() - t
     t = time.monotonic()
     r = check_bmc(pr, depth=depth, deadline=time.monotonic() + timeout, lemmas=lem)
-    rows.append(
-        dict(
-            base,
-            method="bmc+L",
-            verdict=r.verdict.value,
-            depth=r.depth,
-            seconds=time.monotonic() - t + lemma_s,
-            lemma_seconds=lemma_s,
-            lemmas=len(lem),
-            clauses=r.clauses,
-        )
-    )
+    rows.append(_row(base, "bmc+L", r, time.monotonic() - t + lemma_s, lem, lemma_s))
     t = time.monotonic()
     r = check_ic3(pr, lemmas=lem, deadline=time.monotonic() + timeout)
-    row = dict(
-        base,
-        method="ic3+L",
-        verdict=r.verdict.value,
-        depth=r.depth,
-        seconds=time.monotonic() - t + lemma_s,
-        lemma_seconds=lemma_s,
-        lemmas=len(lem),
-        clauses=r.clauses,
-        learnt=r.stats.get("learnt"),
-    )
-    if r.verdict.value == "pass":
+    row = _row(base, "ic3+L", r, time.monotonic() - t + lemma_s, lem, lemma_s)
+    if r.verdict.value == "pass":  # the certificate of this very proof, validated by the independent checker
         with tempfile.TemporaryDirectory() as d:
-            res = check_sat(kind, m.plants, m.specifications, method="ic3", timeout=timeout, certificate_path=Path(d) / "c.json", model_file=path)
+            res = result_of(pr, r, certificate_path=Path(d) / "c.json", model_file=path)
             row["invariant"] = res.details.get("invariant_clauses")
             t = time.monotonic()
             row["valid"] = validate(Path(d) / "c.json").valid

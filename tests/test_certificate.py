@@ -196,3 +196,19 @@ def test_the_checker_agrees_with_brute_force_on_mutated_certificates(tmp_path_fa
     problem = make_problem(kind, m.plants, m.specs, predicate=pred)
     clauses = [[(names[c], comps[names[c]].state_index(s), v) for c, s, v in cl] for cl in cert["clauses"]]
     assert validate(d / "m.json").valid == _truth(problem, clauses)
+
+
+def test_result_of_certifies_the_measured_proof(tmp_path):
+    """sat_engine.result_of turns a bare IC3 run into the Result check_sat gives, certificate included."""
+    from verifier.encoding import make_problem
+    from verifier.ic3 import check_ic3
+    from verifier.sat_engine import check_sat, result_of
+    from verifier.wmod import read_wmod
+
+    m = read_wmod(AUV)
+    pr = make_problem("controllable", m.plants, m.specifications)
+    er = check_ic3(pr)
+    r = result_of(pr, er, certificate_path=tmp_path / "c.json", model_file=AUV)
+    assert r.verdict.value == check_sat("controllable", m.plants, m.specifications).verdict.value == "pass"
+    assert r.details["certificate"] == str(tmp_path / "c.json") and r.details["invariant_clauses"] <= len(er.proof.cubes)
+    assert validate(tmp_path / "c.json").valid

@@ -93,6 +93,7 @@ __all__ = [
     "UnsupportedSolverError",
     "check_sat",
     "methods",
+    "result_of",
     "run_method",
 ]
 
@@ -399,6 +400,15 @@ def check_sat(
     deadline = _deadline(opts, t0)
     er = ENGINES[m](problem, opts, deadline, progress=progress)
     return _to_result(problem, er, opts, t0, certificate_path, model_file, predicate)
+
+
+def result_of(problem: SafetyProblem, er: EngineResult, *, options: SatOptions | None = None,
+              certificate_path: str | Path | None = None, model_file: str | Path | None = None,
+              predicate: str | None = None) -> Result:
+    """The :class:`Result` of an engine run on ``problem`` (as :func:`check_sat` makes it): the
+    counterexample decoded, a proof's invariant shrunk and, with ``certificate_path``, written."""
+    return _to_result(problem, er, options or SatOptions(), time.monotonic() - er.seconds, certificate_path,
+                      model_file, predicate)
 
 
 def _to_result(problem, er: EngineResult, opts, t0, certificate_path, model_file, predicate) -> Result:
