@@ -46,8 +46,13 @@ the checks, then compares with the baseline certificate:
 certificate without trusting it: its shape (:func:`load_baseline`: every
 field has its type), the copies' hashes, every check's recorded specification
 against the property file when that file still has its recorded hash, every
-counterexample replayed on the copied model by
-:func:`verifier.model.trace.check_counterexample` (the independent replay),
+counterexample replayed on the copied model (compiled with the check's
+module parameters, ``params``) and its claim judged as a check run judges it
+(:func:`verifier.checks.runners.confirm_claim`: the independent replay of
+:mod:`verifier.model.trace` within the reference budget, then a livelock too big
+for it settled by a search other than the engine the record names -- the BDD
+fixpoints of :mod:`verifier.bdd.settle` or the explicit search; a claim no search
+settles within the audit's ``timeout`` is *undecided*, exit 3, never ``ok``),
 every proof certificate *bound* to its check and then validated through
 :func:`verifier.checks.proofs.validate_certificate` (the SAT engine's
 independent checkers) and, with ``rerun``, every check run again on the copies
@@ -1197,7 +1202,10 @@ def _joint_changes(baseline, bdir: Path, current, cdir: Path, limits, progress) 
 
 @dataclass(frozen=True)
 class AuditItem:
-    """One obligation of an audit: ``status`` ok | failed | skipped | note."""
+    """One obligation of an audit: ``status`` ok | failed | undecided | skipped | note.
+
+    ``undecided``: a claim no independent search could settle within the audit's bounds
+    (a livelock too big for the reference checker that the settlement did not decide)."""
 
     name: str
     status: str
@@ -1218,11 +1226,17 @@ class Audit:
     def valid(self) -> bool:
         return not any(i.status == "failed" for i in self.items)
 
+    @property
+    def undecided(self) -> bool:
+        """Some obligation is neither met nor failed (a bound left it open): not a valid audit either."""
+        return any(i.status == "undecided" for i in self.items)
+
     def to_json(self) -> dict[str, Any]:
         counts: dict[str, int] = {}
         for i in self.items:
             counts[i.status] = counts.get(i.status, 0) + 1
-        return {"file": self.file, "valid": self.valid, "counts": counts, "items": [i.to_json() for i in self.items]}
+        return {"file": self.file, "valid": self.valid, "undecided": self.undecided, "counts": counts,
+                "items": [i.to_json() for i in self.items]}
 
 
 def _counterexample_from_json(cex: Mapping[str, Any]):
@@ -1235,9 +1249,30 @@ def _counterexample_from_json(cex: Mapping[str, Any]):
         raise CertificateFileError(str(exc)) from None
 
 
-def _replay_item(c: Mapping[str, Any], model) -> AuditItem:
+def _check_params(c: Mapping[str, Any]):
+    """The module parameters a check's model was compiled with (``spec.options.params``), or None."""
+    from ..formats.wmod_compile import parse_params
+
+    raw = ((c.get("spec") or {}).get("options") or {}).get("params")
+    if not raw:
+        return None
+    if not isinstance(raw, Mapping):
+        raise CertificateFileError(f"check {c.get('name')}: spec.options.params must be a table, not {_type_name(raw)}")
+    try:
+        return parse_params(f"{k}={v}" for k, v in raw.items())
+    except VerifierError as exc:
+        raise CertificateFileError(f"check {c.get('name')}: spec.options.params: {exc}") from None
+
+
+def _replay_item(c: Mapping[str, Any], model, limits=None) -> AuditItem:
+    """A recorded counterexample judged as a check run judges it (:func:`verifier.checks.runners.confirm_claim`).
+
+    The trace is replayed on the certified model (compiled with the check's module
+    parameters); a livelock too big for the reference checker is settled by a search
+    other than the engine that made the claim (the record's ``engine`` and ``delegated``),
+    within ``limits``.  What no search settles is ``undecided``, never ``ok``."""
     from ..model.predicate import bind
-    from ..model.trace import check_counterexample
+    from .runners import claimant_of, confirm_claim
 
     name = f"counterexample {c['name']}"
     cex = c["counterexample"]
@@ -1245,6 +1280,8 @@ def _replay_item(c: Mapping[str, Any], model) -> AuditItem:
         ce = _counterexample_from_json(cex)
     except (CertificateFileError, KeyError, TypeError, IndexError) as exc:
         return AuditItem(name, "failed", f"malformed counterexample: {exc}")
+    if isinstance(model, VerifierError):
+        return AuditItem(name, "failed", f"the certified model cannot be compiled with the check's parameters: {model}")
     by = {a.name: a for a in model.components}
     missing = [n for n in ce.trace.components if n not in by]
     if missing:
@@ -1259,11 +1296,16 @@ def _replay_item(c: Mapping[str, Any], model) -> AuditItem:
             pred = bind(text, comps)
         except VerifierError as exc:
             return AuditItem(name, "failed", f"predicate: {exc}")
-    conf = check_counterexample(ce, comps, predicate=pred)
+    engine, delegated = c.get("engine"), c.get("delegated")
+    who = claimant_of(engine if isinstance(engine, str) else None, delegated if isinstance(delegated, str) else None)
+    conf = confirm_claim(ce, comps, who, predicate=pred, limits=limits)
+    if conf.undecided:
+        return AuditItem(name, "undecided", f"the trace replays on the certified model, but its claim could not be "
+                                            f"settled (claimed by the {who} engine): {conf.message}")
     return AuditItem(name, "ok" if conf.ok else "failed", f"replayed on the certified model: {conf.message}")
 
 
-def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -> Audit:
+def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None, timeout: float | None = None) -> Audit:
     """Re-validate a certificate without trusting it.
 
     Parameters
@@ -1275,6 +1317,10 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
         verdicts and figures (as long as the original run).
     solver : str, optional
         Backend for the proof-certificate checker.
+    timeout : float, optional
+        Seconds each counterexample's replay and settlement may take (default: the
+        settlement's own bound, :data:`verifier.checks.runners.SETTLE_SECONDS`); a
+        claim not settled in time is ``undecided``.
 
     Returns
     -------
@@ -1312,6 +1358,7 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
         items.append(AuditItem(f"input {props['path']}", "note", "unchanged since certification" if same else "changed since certification"))
         if same:
             items += _spec_items(cert, pfile, base)
+    compiled: dict = {}
     for c in cert["checks"]:
         v = c["verdict"]
         if v == "fail" and not c.get("counterexample") and not c.get("reason"):
@@ -1322,7 +1369,7 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
             if c["model"] not in copies:
                 items.append(AuditItem(f"counterexample {c['name']}", "failed", "its model is not among the certified copies"))
             else:
-                items.append(_replay_item(c, copies[c["model"]][1]))
+                items.append(_replay_item(c, _model_for(c, copies, compiled), _audit_limits(timeout)))
         proof = c.get("proof")
         if proof:
             items.append(_proof_item(c, proof, base, cert, copies, inputs, solver))
@@ -1333,6 +1380,31 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
     if rerun:
         items += _rerun_items(cert, copies, inputs)
     return Audit(str(path), tuple(items))
+
+
+def _audit_limits(timeout: float | None):
+    """The limits of one counterexample's settlement in an audit (a deadline when ``timeout`` is given)."""
+    from ..resources import Limits
+
+    return Limits() if timeout is None else Limits(deadline=time.monotonic() + timeout)
+
+
+def _model_for(c: Mapping[str, Any], copies: Mapping[str, Any], compiled: dict):
+    """The certified copy of ``c``'s model compiled as the check compiled it (its ``params``), cached;
+    a :class:`VerifierError` (returned, not raised) when it does not compile."""
+    from ..formats.wmod import read_wmod
+
+    copy, model = copies[c["model"]]
+    params = _check_params(c)
+    if not params:
+        return model
+    key = (str(copy), repr(sorted(params.items())))
+    if key not in compiled:
+        try:
+            compiled[key] = read_wmod(copy, params=params)
+        except VerifierError as exc:
+            compiled[key] = exc
+    return compiled[key]
 
 
 def _audit_copy(base: Path, m: Mapping[str, Any], what: str, suffix: str, items: list) -> Path | None:

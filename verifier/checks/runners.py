@@ -37,7 +37,7 @@ from ..result import Result, Verdict
 from .engines import solve
 from .outcome import Context, Outcome
 
-__all__ = ["RUNNERS", "engine_of", "limits_of", "confirm", "claimant", "replay_budget"]
+__all__ = ["RUNNERS", "engine_of", "limits_of", "confirm", "confirm_claim", "claimant", "claimant_of", "replay_budget"]
 
 
 def limits_of(spec: CheckSpec, ctx: Context) -> Limits:
@@ -81,15 +81,20 @@ SETTLE_NODES: int | None = None
 _EXPLICIT = ("explicit", "partitioned")
 
 
-def claimant(result: Result) -> str:
-    """The engine whose search made ``result``'s claim.
+def claimant_of(engine: str | None, delegated: str | None = None) -> str:
+    """The engine whose search made a claim, from a result's (or a certificate's) ``engine`` and ``delegated``.
 
-    The result's ``engine``, but ``explicit`` for a livelock the SAT engine delegated to
-    the explicit engine (``delegated``) and for a result that names no engine."""
-    engine = result.engine or "explicit"
-    if engine == "sat" and result.delegated and "explicit" in result.delegated:
+    ``engine``, but ``explicit`` for a livelock the SAT engine delegated to the explicit
+    engine and for a claim that names no engine."""
+    engine = engine or "explicit"
+    if engine == "sat" and delegated and "explicit" in delegated:
         return "explicit"
     return engine
+
+
+def claimant(result: Result) -> str:
+    """The engine whose search made ``result``'s claim (:func:`claimant_of` its engine and delegation)."""
+    return claimant_of(result.engine, result.delegated)
 
 
 def _explicit_settle(cex, components, conf, limits: Limits):
@@ -184,6 +189,29 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     return Confirmation(False, "; ".join([conf.message, *tried]), undecided=True)
 
 
+def confirm_claim(cex, components, who: str, *, predicate=None, limits: Limits | None = None):
+    """Replay ``cex`` on ``components`` and settle its claim, as a check run does.
+
+    The reference checker of :mod:`verifier.model.trace` replays the trace and searches
+    from a livelock's end within :func:`replay_budget`; a livelock it could not search to
+    the end is settled by a search other than the claimant engine ``who``
+    (:func:`claimant_of`; :func:`_settle_livelock`).  Used by :func:`confirm` and by the
+    certificate audit (:func:`verifier.checks.certify.audit`), so both judge a claim alike.
+
+    Returns
+    -------
+    verifier.model.trace.Confirmation
+        ``undecided`` when no search could decide the claim within ``limits``.
+    """
+    conf = check_counterexample(cex, components, predicate=predicate,
+                                max_states=replay_budget(REPLAY_STATES_OWN if who in _EXPLICIT else REPLAY_STATES,
+                                                         len(cex.trace.components)),
+                                deadline=None if limits is None else limits.deadline)
+    if conf.undecided:
+        conf = _settle_livelock(cex, components, conf, limits or Limits(), who)
+    return conf
+
+
 def confirm(spec, result: Result, components, predicate=None, extra=None, limits: Limits | None = None) -> Outcome:
     """The outcome of ``result`` once its counterexample (if any) is replayed on ``components``.
 
@@ -192,13 +220,7 @@ def confirm(spec, result: Result, components, predicate=None, extra=None, limits
     extra = extra or {}
     if result.counterexample is None:
         return Outcome(spec, result, extra=extra)
-    who = claimant(result)
-    conf = check_counterexample(result.counterexample, components, predicate=predicate,
-                                max_states=replay_budget(REPLAY_STATES_OWN if who in _EXPLICIT else REPLAY_STATES,
-                                                         len(result.counterexample.trace.components)),
-                                deadline=None if limits is None else limits.deadline)
-    if conf.undecided:
-        conf = _settle_livelock(result.counterexample, components, conf, limits or Limits(), who)
+    conf = confirm_claim(result.counterexample, components, claimant(result), predicate=predicate, limits=limits)
     if conf.undecided:  # evidence that cannot be checked is no verdict
         return Outcome(spec, replace(result, verdict=Verdict.UNKNOWN, counterexample=None,
                                      reason=f"the engine found a {result.counterexample.kind}, but its claim could "

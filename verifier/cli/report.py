@@ -387,24 +387,28 @@ def _certify(pf, properties, baseline, base_doc, accept, write_, json_out, markd
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--rerun", is_flag=True, help="Also re-run every check on the certified model copies and compare verdicts and figures.")
 @click.option("--json", "as_json", is_flag=True, help="Print the outcome as JSON.")
-def audit_cmd(file, rerun, as_json):
+@click.option("--timeout", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Seconds each counterexample's replay and settlement may take (a livelock not settled in time is undecided).")
+def audit_cmd(file, rerun, as_json, timeout):
     """Re-validate a certificate of verifier certify without trusting it.
 
     Hashes of the certified copies, every counterexample replayed on the
-    certified model by the independent checker, every proof certificate
-    checked by the SAT engine's validator; --rerun re-runs the checks.
-    Exit 0 valid, 1 invalid, 2 unusable file.
+    certified model by the independent checker (a livelock too big for it is
+    settled by a search other than the engine that claimed it, as in a check
+    run), every proof certificate checked by the SAT engine's validator;
+    --rerun re-runs the checks.  Exit 0 valid, 1 invalid, 2 unusable file,
+    3 undecided (a claim no search settled within its bounds).
     """
     from ..checks.certify import audit
 
-    a = audit(file, rerun=rerun)
+    a = audit(file, rerun=rerun, timeout=timeout)
     if as_json:
         click.echo(json_dumps(a.to_json(), indent=1))
     else:
-        click.echo(f"{file}: {'VALID' if a.valid else 'INVALID'}")
+        click.echo(f"{file}: {'INVALID' if not a.valid else 'UNDECIDED' if a.undecided else 'VALID'}")
         for i in a.items:
             click.echo(f"  {i.status:<7} {i.name}: {i.message}")
-    sys.exit(EXIT_PASS if a.valid else EXIT_FAIL)
+    sys.exit(EXIT_FAIL if not a.valid else EXIT_UNKNOWN if a.undecided else EXIT_PASS)
 
 
 # -- pictures -------------------------------------------------------------------------------------
