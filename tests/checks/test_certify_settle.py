@@ -121,18 +121,25 @@ def test_a_forged_livelock_beyond_the_budget_is_rejected(baseline, tmp_path, mon
     assert "a marked state is reachable" in i.message and "BDD search" in i.message
 
 
-def test_a_claim_of_the_bdd_engine_is_not_settled_by_it(baseline, tmp_path):
-    """Recorded as the BDD engine's claim, only the explicit search may settle it; it cannot end in a
-    second on 10^10 states, so the audit is undecided (exit 3), not valid."""
+def test_a_claim_of_the_bdd_engine_is_not_settled_by_it(baseline, tmp_path, monkeypatch):
+    """Recorded as the BDD engine's claim, the BDD fixpoints may not settle it: the explicit
+    meet-in-the-middle search does; with it and the explicit engine's search bounded away
+    (10^10 states), the audit is undecided (exit 3), not valid."""
+    from verifier.checks import runners
+
     def as_bdd(c):
         c["engine"] = "bdd"
 
     path = _edited(baseline, tmp_path, as_bdd)
-    a = audit(path, timeout=1.0)
+    i = _item(audit(path))
+    assert i.status == "ok" and "meet-in-the-middle" in i.message and "BDD search" not in i.message, i.message
+    monkeypatch.setattr(runners, "MEET_STATES", 1)
+    monkeypatch.setattr(runners, "SETTLE_STATES", 1)
+    a = audit(path)
     i = _item(a)
     assert a.valid and a.undecided and i.status == "undecided", a.to_json()
     assert "claimed by the bdd engine" in i.message and "BDD search" not in i.message
-    r = run("certificate", "audit", path, "--timeout", "1")
+    r = run("certificate", "audit", path)
     assert r.exit_code == 3 and "UNDECIDED" in r.output
 
 

@@ -3,9 +3,10 @@ too big to check -- and then no verdict.
 
 A livelock claim ("no marked state is reachable from the end") needs a search from the end state.  The
 reference checker's plain search has a budget; beyond it the claim is settled by the BDD fixpoints of
-:mod:`verifier.bdd.settle`, then by the explicit search from that state, never by the engine that made
-it (a bug there could make and confirm it): not the BDD fixpoints for a BDD claim, not the explicit search
-for an explicit one (the SAT engine's delegated livelocks included).  A claim either refutes is an
+:mod:`verifier.bdd.settle`, then by the explicit meet-in-the-middle search of :mod:`verifier.model.meet`
+(for every claimant: it shares no code with either engine), then by the explicit engine's search from that
+state, never by the engine that made it (a bug there could make and confirm it): not the BDD fixpoints for a
+BDD claim, not the explicit engine's search for an explicit one (the SAT engine's delegated livelocks included).  A claim either refutes is an
 internal error; what nothing settles is ``unknown``, never ``fail``."""
 
 from __future__ import annotations
@@ -44,8 +45,10 @@ def _escapable():
                                        marked=["0", "3"])]
 
 
-def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None):
+def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None, meet_states=None):
     monkeypatch.setattr(runners, "REPLAY_STATES", replay_states)
+    if meet_states is not None:
+        monkeypatch.setattr(runners, "MEET_STATES", meet_states)
     monkeypatch.setattr(runners, "REPLAY_STATES_OWN", replay_states)
     if settle_states is not None:
         monkeypatch.setattr(runners, "SETTLE_STATES", settle_states)
@@ -105,9 +108,15 @@ def test_a_false_livelock_claim_is_refuted_by_the_bdd_search(engine, monkeypatch
 
 @needs_dd
 def test_when_the_bdd_search_stops_the_explicit_search_settles(monkeypatch):
-    out = _outcome("compositional", monkeypatch, settle_nodes=1)
+    out = _outcome("compositional", monkeypatch, settle_nodes=1, meet_states=1)
     assert out.replayed and out.verdict == "fail"
     assert "explicit search" in out.replay_message and "2 states reachable" in out.replay_message
+
+
+@needs_dd
+def test_when_the_bdd_search_stops_the_meet_in_the_middle_search_settles(monkeypatch):
+    out = _outcome("compositional", monkeypatch, settle_nodes=1)
+    assert out.replayed and out.verdict == "fail" and "meet-in-the-middle" in out.replay_message
 
 
 @needs_dd
@@ -116,30 +125,38 @@ def test_when_the_bdd_search_stops_the_explicit_search_settles(monkeypatch):
 def test_an_explicit_claim_is_settled_by_the_bdd_search_never_by_the_explicit_one(engine, delegated, monkeypatch):
     out = _outcome(engine, monkeypatch, delegated=delegated)
     assert out.replayed and out.verdict == "fail" and "BDD search" in out.replay_message
-    # the BDD search stopped: the explicit search, which could settle it, is not asked
+    # the BDD search stopped: the meet-in-the-middle search (not the explicit engine's code) settles it
     out = _outcome(engine, monkeypatch, delegated=delegated, settle_nodes=1)
+    assert out.replayed and out.verdict == "fail" and "meet-in-the-middle" in out.replay_message
+    # both stopped: the explicit engine's search, which could settle it, is not asked
+    out = _outcome(engine, monkeypatch, delegated=delegated, settle_nodes=1, meet_states=1)
     assert out.verdict == "unknown" and not out.replayed and out.result.counterexample is None
-    assert "could not be confirmed" in out.result.reason and "explicit search" not in out.result.reason
-    assert "BDD node limit" in out.result.reason
+    assert "could not be confirmed" in out.result.reason and "explicit search from it" not in out.result.reason
+    assert "BDD node limit" in out.result.reason and "explicit search stopped" in out.result.reason
 
 
 def test_a_bdd_claim_is_never_given_to_the_bdd_search(monkeypatch):
     _no_bdd(monkeypatch)
     out = _outcome("bdd", monkeypatch)
-    assert out.replayed and out.verdict == "fail" and "explicit search" in out.replay_message
+    assert out.replayed and out.verdict == "fail" and "meet-in-the-middle" in out.replay_message
     out = _false_claim("bdd", monkeypatch)
+    assert out.error and "refuted" in out.error and "meet-in-the-middle" in out.error
+    # without the meet-in-the-middle search, the explicit engine's search settles it
+    out = _outcome("bdd", monkeypatch, meet_states=1)
+    assert out.replayed and out.verdict == "fail" and "2 states reachable" in out.replay_message
+    out = _false_claim("bdd", monkeypatch, meet_states=1)
     assert out.error and "refuted" in out.error and "explicit search" in out.error
 
 
 def test_a_bdd_claim_the_explicit_search_cannot_settle_is_unknown(monkeypatch):
     _no_bdd(monkeypatch)
-    out = _outcome("bdd", monkeypatch, settle_states=1)
+    out = _outcome("bdd", monkeypatch, settle_states=1, meet_states=1)
     assert out.verdict == "unknown" and "explicit search from it stopped" in out.result.reason
 
 
 @needs_dd
 def test_what_neither_search_settles_is_unknown(monkeypatch):
-    out = _outcome("compositional", monkeypatch, settle_states=1, settle_nodes=1)
+    out = _outcome("compositional", monkeypatch, settle_states=1, settle_nodes=1, meet_states=1)
     assert out.verdict == "unknown" and out.result.counterexample is None
     assert "BDD node limit" in out.result.reason and "explicit search from it stopped" in out.result.reason
 
@@ -164,6 +181,25 @@ def test_the_claimant():
     assert runners.claimant(replace(r, delegated="livelock: explicit engine")) == "explicit"
     assert runners.claimant(replace(r, engine=None)) == "explicit"
     assert runners.claimant(replace(r, engine="bdd")) == "bdd"
+    assert runners.claimant_of("sat", "livelock: explicit engine") == "explicit" and runners.claimant_of(None) == "explicit"
+
+
+@pytest.mark.slow
+def test_a_bdd_livelock_on_tline_1_block_grown_to_20_is_confirmed():
+    """The BDD engine's own claim at 10^20 states: no BDD settlement, the explicit engine's search
+    cannot end, the meet-in-the-middle search on a subsystem around the unmarked components decides."""
+    pytest.importorskip("dd.cudd")
+    from pathlib import Path
+
+    from verifier.checks.outcome import Context
+    from verifier.formats.io import load_model
+
+    path = Path(__file__).resolve().parents[2] / "models/waters/transfer_line/tline_1_block.wmod"
+    model = load_model(path, params={"N": 20})
+    spec = CheckSpec("x", "nonblocking", str(path), options={"engine": "bdd", "params": {"N": "20"}})
+    out = runners.RUNNERS["nonblocking"](spec, model, Context())
+    assert out.verdict == "fail" and out.replayed, out.result.reason
+    assert "meet-in-the-middle" in out.replay_message and "subsystem" in out.replay_message
 
 
 @needs_dd

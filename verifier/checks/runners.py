@@ -77,6 +77,10 @@ SETTLE_SECONDS = 300.0
 #: Bound on CUDD's live nodes in the BDD settlement (None: from the memory left, as the BDD engine).
 SETTLE_NODES: int | None = None
 
+#: States the explicit meet-in-the-middle search (:mod:`verifier.model.meet`) may hold, for up to
+#: :data:`REPLAY_WIDTH` components (scaled down beyond, as :func:`replay_budget`: Python tuples).
+MEET_STATES = 2_000_000
+
 #: Engines whose livelock search is the explicit engine's code (their claims are never settled by it).
 _EXPLICIT = ("explicit", "partitioned")
 
@@ -148,6 +152,31 @@ def _bdd_settle(cex, components, conf, limits: Limits):
                               "replay checker's budget)")
 
 
+def _meet_settle(cex, components, conf, limits: Limits):
+    """The explicit forward/backward search of :func:`verifier.model.meet.marked_reachable_local` from the end
+    state (subsystems around the unmarked components first, then the whole product)."""
+    import time
+
+    from ..model.meet import marked_reachable_local
+    from ..model.trace import Confirmation
+
+    by_name = {a.name: a for a in components}
+    comps = [by_name[c] for c in cex.trace.components]
+    deadline = time.monotonic() + SETTLE_SECONDS
+    if limits.deadline is not None:
+        deadline = min(deadline, limits.deadline)
+    cap = replay_budget(MEET_STATES, len(comps))
+    if limits.max_states is not None:
+        cap = min(cap, limits.max_states)
+    m = marked_reachable_local(comps, conf.final, max_states=cap, deadline=deadline, limits=limits)
+    if m.reachable is None:
+        return Confirmation(False, m.reason, undecided=True)
+    if m.reachable:
+        return Confirmation(False, f"{m.reason} from the final state (explicit meet-in-the-middle search)")
+    return Confirmation(True, f"confirmed: the trace replays; {m.reason} from its end (explicit meet-in-the-middle "
+                              "search, beyond the replay checker's budget)")
+
+
 def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     """Settle a livelock claim the reference checker could not search to the end.
 
@@ -161,6 +190,13 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
       backward from the marked states, in alternation), within the check's deadline
       (at most :data:`SETTLE_SECONDS`), its memory guard and CUDD's node table
       (:data:`SETTLE_NODES`); not for the BDD engine's own claims;
+    * the explicit meet-in-the-middle search of :mod:`verifier.model.meet` (forward
+      from the state and backward from the marked states, one layer each in turn, on
+      the automata alone: no code of the BDD or the explicit engine; first on
+      subsystems around the components unmarked at the end, which over-approximate
+      the product and so may confirm a claim, never refute it), within
+      :data:`MEET_STATES` scaled by the width, the deadline and the memory guard; for
+      every claimant;
     * the explicit engine's breadth-first search from the state, within
       :data:`SETTLE_STATES`, the deadline and the memory guard; not for the explicit
       engines' own claims (:func:`claimant`).
@@ -168,15 +204,17 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     The BDD search comes first: its cost does not grow with the number of states
     reachable from the end (``tline_2_block`` at ``N = 20``: the backward fixpoint holds
     two states and ends in a fraction of a second, where the explicit search cannot
-    end); the explicit search is the fallback when it stops at a bound or is not
-    available.  Each decides alone: a refutation by either is an internal error of the
-    claim, a confirmation by either confirms.  What neither decides is still undecided,
-    and the check is ``unknown``.
+    end).  For the BDD engine's own claims the meet-in-the-middle search takes its
+    place: on the blocking lines its backward side is as small as the BDD one.  Each
+    decides alone: a refutation by any is an internal error of the claim, a
+    confirmation by any confirms.  What none decides is still undecided, and the
+    check is ``unknown``.
     """
     from ..model.trace import Confirmation
 
     tried = []
     settlers = [] if claimant == "bdd" else [_bdd_settle]
+    settlers.append(_meet_settle)
     if claimant not in _EXPLICIT:
         settlers.append(_explicit_settle)
     for settle in settlers:
@@ -184,8 +222,6 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
         if not c.undecided:
             return c
         tried.append(c.message)
-    if not tried:  # pragma: no cover - no engine is both explicit and BDD
-        tried.append("no independent search")
     return Confirmation(False, "; ".join([conf.message, *tried]), undecided=True)
 
 
