@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from verifier.bdd.encoding import ORDERINGS  # noqa: E402
-from verifier.bdd.synthesis import disabling_conditions  # noqa: E402
+from verifier.bdd.synthesis import disabling_conditions, verify_conditions  # noqa: E402
 from verifier.bdd.synthesis import supcon as bdd_supcon  # noqa: E402
 from verifier.explicit.language import check_equivalence  # noqa: E402
 from verifier.explicit.synthesis import supcon  # noqa: E402
@@ -72,15 +72,19 @@ def test_auv_supc_by_bdd(auv):
 
 
 @settings(max_examples=50, **SETTINGS)
-@given(models(), st.sampled_from(ORDERINGS))
-def test_disabling_conditions_are_exact_where_the_plant_enables_the_event(m, order):
-    """On every closed-loop state of the explicit supC where the plants enable a controllable event,
-    the printed predicate says "disabled" exactly when the explicit supervisor has no such transition."""
+@given(models(), st.sampled_from(ORDERINGS), st.sampled_from([("plants", True), ("plants", False), ("loop", True)]))
+def test_disabling_conditions_are_exact_where_the_plant_enables_the_event(m, order, mode):
+    """On every closed-loop state of the explicit supC where the plants (care "plants") or all the
+    components with the event (care "loop") enable a controllable event, the printed predicate says
+    "disabled" exactly when the explicit supervisor has no such transition; and the symbolic check
+    of the guarded closed loop holds."""
+    care, simplify = mode
     e = supcon(m.plants, m.specs)
     if e.supervisor is None:
         return
     b = bdd_supcon(m.plants, m.specs, order=order)
-    conds = {d.event: d for d in disabling_conditions(b)}
+    conds = {d.event: d for d in disabling_conditions(b, care=care, simplify=simplify)}
+    assert verify_conditions(b, list(conds.values())).holds
     comps = m.components
     plant_names = {a.name for a in m.plants}
     bound = {ev: bind(d.predicate, comps) for ev, d in conds.items() if d.predicate is not None}
@@ -97,7 +101,8 @@ def test_disabling_conditions_are_exact_where_the_plant_enables_the_event(m, ord
             if not ev.controllable:
                 continue
             plant_enables = all(a.step(a.state_index(q), ev.name) is not None
-                                for a, q in zip(m.plants, local) if a.has_event(ev.name))
+                                for a, q in zip(m.plants if care == "plants" else comps, local)
+                                if a.has_event(ev.name))
             if not plant_enables:
                 continue
             disabled = sup.step(i, ev.name) is None
@@ -109,3 +114,39 @@ def test_disabling_conditions_are_exact_where_the_plant_enables_the_event(m, ord
             else:
                 said = False
             assert said == disabled, (ev.name, name, conds.get(ev.name))
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(models())
+def test_a_wrong_guard_fails_the_closed_loop_check(m):
+    """Dropping one event's condition (never disabled) or disabling it everywhere changes the closed loop:
+    the check must say so (it is not a check that cannot fail)."""
+    from dataclasses import replace
+
+    b = bdd_supcon(m.plants, m.specs)
+    if b.states_set is None:
+        return
+    conds = disabling_conditions(b)
+    assert verify_conditions(b, conds).holds
+    for i, d in enumerate(conds):
+        dropped = conds[:i] + conds[i + 1:]
+        assert verify_conditions(b, dropped).holds is False
+        everywhere = conds[:i] + [replace(d, condition=b.encoding.true)] + conds[i + 1:]
+        # disabling the event everywhere is wrong unless the supC never takes it
+        takes = b.states_set & b.encoding.preimage(b.states_set, b.encoding.events[b.encoding.event_index[d.event]])
+        assert verify_conditions(b, everywhere).holds is (takes == b.encoding.false)
+
+
+@pytest.mark.slow
+def test_auv_conditions_are_smaller_and_mostly_over_plants(auv):
+    """The AUV's supC is K: every condition is the specifications' own disabling, and all but two can
+    be said over plant states only.  With the specifications in the loop (CIF's care set) no guard is left."""
+    b = bdd_supcon(auv.plants, auv.specifications)
+    old = disabling_conditions(b, simplify=False)
+    new = disabling_conditions(b)
+    assert len(old) == len(new) == 11
+    assert sum(d.plant_only for d in old) == 0 and sum(d.plant_only for d in new) == 9
+    assert sum(len(d.predicate) for d in new) < 0.8 * sum(len(d.predicate) for d in old)
+    assert sum(len(d.components) for d in new) < sum(len(d.components) for d in old)
+    assert verify_conditions(b, new).holds
+    assert disabling_conditions(b, care="loop") == []

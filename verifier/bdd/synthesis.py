@@ -33,22 +33,60 @@ names (``q1.q2...``) when it is small enough to be listed.
 Disabling conditions
 --------------------
 :func:`disabling_conditions` gives, per controllable event ``e``, the states of
-the closed loop where the plant enables ``e`` and the supervisor does not
-(``S & plant_en_e & ~Pre_e(S)``), simplified by Coudert and Madre's
-*restrict* with the care set ``S & plant_en_e`` (outside it the condition is
-irrelevant), and written as a predicate of :mod:`verifier.model.predicate`
-(a disjunction of the BDD's paths, each a conjunction of ``C in {...}``
-atoms).  As in CIF, whose requirement automata become part of the controlled
-system, the condition is over the states of the plants *and* of the
-specification automata; ``plant_only`` says when it mentions plants only.
+the closed loop where the event is possible and the supervisor disables it:
+``D = care & ~Pre_e(S)`` with the *care set* ``care = S & en_e``, where ``S``
+is the supC (the controlled system's reachable states) and ``en_e`` says
+where ``e`` is possible.  Outside the care set the condition is irrelevant
+(the state is not reached, or ``e`` cannot occur), so any predicate that is
+true on ``D`` and false on ``A = care & Pre_e(S)`` (where the supervisor
+allows ``e``) is a correct guard.  Two care sets:
+
+* ``care="plants"`` (default): ``en_e`` = the plants enable ``e``.  The guard
+  alone implements the supervisor: the specifications' own disabling is part
+  of it, and the specification automata only need to be *observed*.
+* ``care="loop"``: ``en_e`` = every component with ``e`` enables it (plants
+  and specifications), as CIF's default simplification against the plant and
+  requirement guards: the requirement automata stay in the controlled system
+  and disable by themselves; the guard is only what they do not do.  On the
+  AUV, whose supC is ``K`` itself, no guard is left.
+
+The predicate is then made small in three steps:
+
+1. **Dropping components** (greedy): for each component in the support of
+   ``D | A`` -- specifications first, then plants, so that plant-only
+   predicates come out where they exist -- its variables are quantified out
+   of both ``D`` and ``A``; if the two stay disjoint, no guard needs that
+   component and the quantified sets are kept.  ``D`` and ``A`` only grow, so
+   a guard separating the final pair separates the original one.
+2. **Care-set simplification** by Coudert and Madre's *restrict*
+   (``dd.cudd.restrict``, CUDD's ``Cudd_bddRestrict``) of ``D`` against
+   ``D | A``, and of ``A`` likewise (its negation is a guard too); the
+   smallest wins (paths, the predicate's disjuncts, then nodes), the unsimplified ``D`` competing
+   too (restrict is a heuristic and may grow a BDD).
+3. Written as a predicate of :mod:`verifier.model.predicate`: a disjunction
+   of the BDD's paths, each a conjunction of ``C in {...}`` atoms.
+
+The greedy order gives *a* small support, not the smallest: a minimum set of
+components that separates ``D`` from ``A`` is a set-cover question.
+:func:`verify_conditions` checks the result symbolically, at run time: the
+closed loop of ``G || E`` in which every controllable event is taken only
+where its guard is false has exactly the supC's reachable states and, from
+each, exactly the supC's enabled transitions (hence the same language and
+marked language).
 
 Limitations
 -----------
 :func:`supcon` returns the full supC as a state set; a caller that needs an
 automaton enumerates it (:meth:`BddSupervisor.to_automaton`), which bounds a
 reduced supervisor (:mod:`verifier.explicit.reduction`, run on the
-enumerated supC) to supervisors that can be listed.  Symbolic reduction is
-not implemented.
+enumerated supC) to supervisors that can be listed.  Symbolic reduction
+(Su and Wonham's control congruence computed on BDDs, without enumerating
+the supC) is not implemented: the congruence relates pairs of supervisor
+states, a relation over two copies of the state variables whose fixpoint
+(states with compatible enabling, disabling and marking, closed under
+common successors) is quadratic in the supC, and, the compatibility not
+being transitive, it needs a cover, not a quotient.  The symbolic output
+is the guard table (the disabling conditions), as CIF's.
 """
 
 from __future__ import annotations
@@ -67,7 +105,7 @@ from ..problem import Bounds
 from .encoding import Encoding
 from .engine import Run, Stopped, chain, coreachable, reachable_states, uncontrollable_states
 
-__all__ = ["BddSupervisor", "DisablingCondition", "supcon", "disabling_conditions"]
+__all__ = ["BddSupervisor", "DisablingCondition", "GuardCheck", "supcon", "disabling_conditions", "verify_conditions"]
 
 
 @dataclass(frozen=True)
@@ -279,6 +317,12 @@ class DisablingCondition:
         Whether those are all plants.
     states : int
         Closed-loop states where the event is disabled.
+    nodes : int
+        BDD nodes of ``condition``.
+    nodes_before, cubes_before : int
+        Nodes and paths of the unsimplified condition ``D`` (``cubes_before`` -1 beyond ``max_cubes``).
+    components_before : int
+        Components ``D`` depends on.
     """
 
     event: str
@@ -288,6 +332,28 @@ class DisablingCondition:
     components: tuple[str, ...]
     plant_only: bool
     states: int
+    nodes: int = 0
+    nodes_before: int = 0
+    cubes_before: int = 0
+    components_before: int = 0
+
+
+@dataclass(frozen=True)
+class GuardCheck:
+    """The outcome of :func:`verify_conditions`.
+
+    Attributes
+    ----------
+    holds : bool or None
+        The guarded closed loop equals the supC's (None: a bound stopped the check).
+    reason : str
+    states : int
+        Reachable states of the guarded closed loop.
+    """
+
+    holds: bool | None
+    reason: str
+    states: int = 0
 
 
 def _cubes(enc: Encoding, f, limit: int):
@@ -333,19 +399,132 @@ def _cube_text(enc: Encoding, asg) -> str:
     return " and ".join(atoms) if atoms else "true"
 
 
-def disabling_conditions(sup: BddSupervisor, *, max_cubes: int = 256) -> list[DisablingCondition]:
+def _mentioned(enc: Encoding, f) -> list[int]:
+    support = enc.bdd.support(f)
+    return [c for c in range(len(enc.components)) if any(v in support for v in enc.x[c])]
+
+
+def _care_enabled(enc: Encoding, ev, n_plants: int, care: str):
+    if care == "loop":
+        return ev.guard
+    en = enc.true
+    for c, g in zip(ev.participants, ev.local_guards):
+        if c < n_plants:
+            en &= g
+    return en
+
+
+def _separate(enc: Encoding, d, a, n_plants: int):
+    """Quantify out, greedily, the components no guard separating ``d`` from ``a`` needs (specifications first)."""
+    for c in sorted(_mentioned(enc, d | a), key=lambda c: (c < n_plants, -c)):
+        d2, a2 = enc.bdd.exist(list(enc.x[c]), d), enc.bdd.exist(list(enc.x[c]), a)
+        if d2 & a2 == enc.false:
+            d, a = d2, a2
+    return d, a
+
+
+def _smallest(enc: Encoding, d, a, max_cubes: int):
+    """The smallest of ``d``, ``restrict(d, d | a)`` and ``~restrict(a, d | a)`` (paths, then nodes)."""
+    care = d | a
+    best = None
+    for f in (d, _cudd.restrict(d, care), ~_cudd.restrict(a, care)):
+        cubes = _component_cubes(enc, f, max_cubes)
+        key = (len(cubes) if cubes is not None else max_cubes + 1, f.dag_size)
+        if best is None or key < best[0]:
+            best = (key, f, cubes)
+    return best[1], best[2]
+
+
+def _component_cubes(enc: Encoding, f, limit: int):
+    """Paths of ``f`` to true, read one *component* at a time: lists of ``(component, values)`` atoms.
+
+    At each step the top variable's component ``c`` is split by its local states: the
+    valid values of ``c`` whose cofactors are the same function share one atom
+    ``c in {values}`` (a multi-valued decision, as an MDD), so a condition on a
+    component's state costs one disjunct per distinct continuation, not one per
+    binary path.  None beyond ``limit`` paths."""
+    comp_of = {v: c for c in range(len(enc.components)) for v in enc.x[c]}
+    memo: dict = {}
+
+    def walk(g):
+        if g == enc.false:
+            return []
+        if g == enc.true:
+            return [()]
+        key = int(g)
+        if key in memo:
+            return memo[key]
+        c = comp_of[g.var]
+        bits = enc.x[c]
+        b = len(bits)
+        groups: dict = {}
+        for q in range(enc.components[c].n_states):
+            h = enc.bdd.let({v: bool((q >> (b - 1 - k)) & 1) for k, v in enumerate(bits)}, g)
+            if h != enc.false:
+                groups.setdefault(int(h), (h, []))[1].append(q)
+        out = []
+        for h, vals in groups.values():
+            for rest in walk(h):
+                out.append(((c, tuple(vals)), *rest))
+                if len(out) > limit:
+                    raise OverflowError
+        memo[key] = out
+        return out
+
+    try:
+        return walk(f)
+    except OverflowError:
+        return None
+
+
+def _atoms_text(enc: Encoding, cube) -> str:
+    atoms = []
+    for c, vals in cube:
+        a = enc.components[c]
+        if len(vals) == a.n_states:
+            continue
+        name = _quote(a.name)
+        if len(vals) == 1:
+            atoms.append(f"{name} == {_quote(a.states[vals[0]])}")
+        else:
+            atoms.append(f"{name} in {{{', '.join(_quote(a.states[q]) for q in vals)}}}")
+    return " and ".join(atoms) if atoms else "true"
+
+
+def _text(enc: Encoding, cubes) -> str | None:
+    if cubes is None:
+        return None
+    return " or ".join(f"({t})" if len(cubes) > 1 and " and " in t else t
+                       for t in (_atoms_text(enc, c) for c in cubes)) or "false"
+
+
+def disabling_conditions(sup: BddSupervisor, *, max_cubes: int = 256, care: str = "plants",
+                         simplify: bool = True) -> list[DisablingCondition]:
     """For every controllable event the supervisor disables somewhere, the condition under which it does.
 
-    The condition is exact on the care set (closed-loop states where the
-    plant enables the event) and arbitrary elsewhere (Coudert-Madre restrict).
+    Parameters
+    ----------
+    sup : BddSupervisor
+    max_cubes : int
+        Paths beyond which a condition is not written as a predicate.
+    care : {"plants", "loop"}
+        Where the condition must be exact: the closed-loop states where the plants
+        enable the event (the guard alone implements the supervisor), or where every
+        component with the event enables it (the specifications stay in the loop, as
+        in CIF).  See the module note.
+    simplify : bool
+        Drop components and simplify against the care set (False: Coudert-Madre
+        restrict against the care set only, the conditions of the previous release).
 
     Raises
     ------
     ValueError
-        supC is empty or the synthesis was stopped.
+        supC is empty, the synthesis was stopped, or ``care`` is unknown.
     """
     if sup.states_set is None:
         raise ValueError("no supervisor: " + (sup.reason or "supC is empty"))
+    if care not in ("plants", "loop"):
+        raise ValueError(f"care must be 'plants' or 'loop', not {care!r}")
     enc = sup.encoding
     s = sup.states_set
     comps = enc.components
@@ -353,23 +532,66 @@ def disabling_conditions(sup: BddSupervisor, *, max_cubes: int = 256) -> list[Di
     for ev in enc.events:
         if ev.uncontrollable:
             continue  # an event no state enables (``never``) is disabled wherever the plants enable it
-        plant_en = enc.true
-        for c, g in zip(ev.participants, ev.local_guards):
-            if c < sup.n_plants:
-                plant_en &= g
-        care = s & plant_en
-        disabled = care & ~enc.preimage(s, ev)
+        where = s & _care_enabled(enc, ev, sup.n_plants, care)
+        allowed = where & enc.preimage(s, ev)
+        disabled = where & ~allowed
         if disabled == enc.false:
             continue
-        cond = _cudd.restrict(disabled, care)
-        support = enc.bdd.support(cond)
-        mentioned = [c for c in range(len(comps)) if any(v in support for v in enc.x[c])]
-        cubes = _cubes(enc, cond, max_cubes)
-        text = None
-        if cubes is not None:
-            text = " or ".join(f"({t})" if len(cubes) > 1 and " and " in t else t
-                               for t in (_cube_text(enc, c) for c in cubes)) or "false"
-        out.append(DisablingCondition(ev.name, cond, text, len(cubes) if cubes is not None else -1,
+        before = _component_cubes(enc, disabled, max_cubes)
+        n_before = len(_mentioned(enc, disabled))
+        if simplify:
+            d, a = _separate(enc, disabled, allowed, sup.n_plants)
+            cond, cubes = _smallest(enc, d, a, max_cubes)
+        else:
+            cond = _cudd.restrict(disabled, where)
+            cubes = _component_cubes(enc, cond, max_cubes)
+        mentioned = _mentioned(enc, cond)
+        out.append(DisablingCondition(ev.name, cond, _text(enc, cubes), len(cubes) if cubes is not None else -1,
                                       tuple(comps[c].name for c in mentioned),
-                                      all(c < sup.n_plants for c in mentioned), enc.count(disabled)))
+                                      all(c < sup.n_plants for c in mentioned), enc.count(disabled),
+                                      cond.dag_size, disabled.dag_size,
+                                      len(before) if before is not None else -1, n_before))
     return out
+
+
+def verify_conditions(sup: BddSupervisor, conditions: Sequence[DisablingCondition], *,
+                      deadline: float | None = None) -> GuardCheck:
+    """Whether ``G || E`` guarded by ``conditions`` has the supC's closed loop, symbolically.
+
+    A controllable event with a condition is taken only where its condition is
+    false.  The guarded loop's reachable states (forward fixpoint from the initial
+    state) must be the supC's, and from them every event's enabled transitions
+    must be the supC's: ``R & guard_e & ~cond_e == S & guard_e & Pre_e(S)``.  The
+    automata are deterministic, so equal states and equal enabled transitions give
+    equal languages and marked languages.  The conditions must be exact where the
+    event is possible in the loop (both care sets of :func:`disabling_conditions` are).
+
+    Returns
+    -------
+    GuardCheck
+    """
+    if sup.states_set is None:
+        raise ValueError("no supervisor: " + (sup.reason or "supC is empty"))
+    enc = sup.encoding
+    s = sup.states_set
+    by_event = {d.event: d.condition for d in conditions}
+    live = [ev for ev in enc.events if not ev.never]
+    allowed = {ev.name: (~by_event[ev.name] if ev.name in by_event else enc.true) for ev in live}
+    reach = enc.initial
+    while True:  # chaining: each event's image joins before the next event's
+        if deadline is not None and time.monotonic() > deadline:
+            return GuardCheck(None, "time limit reached")
+        old = reach
+        for ev in live:
+            reach |= enc.image(reach & allowed[ev.name], ev) & enc.valid
+        if reach == old:
+            break
+    n = enc.count(reach)
+    if reach != s:
+        extra, missing = enc.count(reach & ~s), enc.count(s & ~reach)
+        return GuardCheck(False, f"the guarded closed loop reaches {n:,} states: {extra:,} outside the supC, "
+                                 f"{missing:,} of the supC's missed", n)
+    for ev in live:
+        if reach & ev.guard & allowed[ev.name] != s & ev.guard & enc.preimage(s, ev):
+            return GuardCheck(False, f"the guarded closed loop and the supC enable '{ev.name}' in different states", n)
+    return GuardCheck(True, f"the guarded closed loop equals the supC ({n:,} states, the same enabled transitions)", n)

@@ -50,18 +50,21 @@ def _bdd_bounds(limit_states, timeout):
     return Bounds(max_states=limit_states, timeout=timeout)
 
 
-def _write_conditions(path: Path, model_name: str, conds, as_text: bool) -> None:
+def _write_conditions(path: Path, model_name: str, conds, as_text: bool, care: str = "plants") -> None:
     from ..fileio import write_text_atomic
 
+    where = ("exact where the plants enable the event: the guards alone implement the supervisor"
+             if care == "plants" else
+             "exact where every component with the event enables it: the specification automata stay in the loop")
     if as_text:
         lines = [f"# disabling conditions of the supC of {model_name}: event -> when the supervisor disables it",
-                 "# (exact where the plants enable the event; states of plants and specifications)"]
+                 f"# ({where}; over states of plants and specifications; verified: the guarded closed loop equals the supC)"]
         for d in conds:
             pred = d.predicate if d.predicate is not None else f"(a BDD of more than {abs(d.cubes)} paths: not printed)"
             lines.append(f"{d.event}: {pred}")
         write_text_atomic(path, "\n".join(lines) + "\n")
     else:
-        write_text_atomic(path, json_dumps({"model": model_name, "conditions": [
+        write_text_atomic(path, json_dumps({"model": model_name, "care": care, "conditions": [
             {"event": d.event, "predicate": d.predicate, "paths": d.cubes if d.predicate is not None else None,
              "components": list(d.components), "plant_only": d.plant_only, "disabled_states": d.states}
             for d in conds]}, indent=2) + "\n")
@@ -79,6 +82,10 @@ def _write_conditions(path: Path, model_name: str, conds, as_text: bool) -> None
               help="What to write: the full supC (default), the reduced supervisor (verified), the local "
                    "modular supervisors, or the disabling conditions.")
 @click.option("--reduce", "reduce_", is_flag=True, help="Same as --output-kind reduced.")
+@click.option("--care", type=click.Choice(["plants", "loop"]), default="plants", show_default=True,
+              help="--output-kind conditions: exact where the plants enable the event (the guards alone "
+                   "implement the supervisor), or where plants and specifications do (CIF's default: the "
+                   "specification automata stay in the controlled system).")
 @click.option("--reduce-timeout", type=click.FloatRange(min=0), default=30.0, show_default=True,
               help="Seconds for the merging step of the reduction (it stops with a sound, less reduced supervisor).")
 @click.option("--max-enumerate", type=click.IntRange(min=1), default=2_000_000, show_default=True,
@@ -88,7 +95,7 @@ def _write_conditions(path: Path, model_name: str, conds, as_text: bool) -> None
 @click.option("--timeout", type=click.FloatRange(min=0, min_open=True), default=None, help="Seconds before 'unknown' (exit 3).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 @param_options
-def synth_cmd(model, output, name, engine, kind, reduce_, reduce_timeout, max_enumerate, as_json, limit_states,
+def synth_cmd(model, output, name, engine, kind, reduce_, care, reduce_timeout, max_enumerate, as_json, limit_states,
               timeout, quiet, params):
     """Synthesise a supervisor of the model's plants for its specifications and write it.
 
@@ -131,9 +138,9 @@ def synth_cmd(model, output, name, engine, kind, reduce_, reduce_timeout, max_en
         code = EXIT_PASS if ok else EXIT_FAIL
     else:
         sup, local, code = _monolithic(m, model, engine if kind != "conditions" else "bdd", name, limits, timeout,
-                                       limit_states, max_enumerate, prog, doc, lines, as_json, kind)
+                                       limit_states, max_enumerate, prog, doc, lines, as_json, kind, care)
         if kind == "conditions":
-            _write_conditions(output, m.name, sup, output.suffix.lower() == ".txt")
+            _write_conditions(output, m.name, sup, output.suffix.lower() == ".txt", care)
             doc["output"] = str(output)
             lines.append(f"wrote {output}")
             _finish(doc, lines, warnings, as_json, code)
@@ -164,7 +171,8 @@ def _finish(doc, lines, warnings, as_json, code):
     sys.exit(code)
 
 
-def _monolithic(m, model, engine, name, limits, timeout, limit_states, max_enumerate, prog, doc, lines, as_json, kind):
+def _monolithic(m, model, engine, name, limits, timeout, limit_states, max_enumerate, prog, doc, lines, as_json, kind,
+                care="plants"):
     """The supC (an automaton and its component states; for ``conditions`` the list of conditions)."""
     if engine == "explicit":
         from ..explicit.synthesis import supcon
@@ -189,7 +197,7 @@ def _monolithic(m, model, engine, name, limits, timeout, limit_states, max_enume
                      f"{res.seconds:.2f} s (explicit)")
         return res.supervisor, res.local, EXIT_PASS
     try:
-        from ..bdd.synthesis import disabling_conditions, supcon as bdd_supcon
+        from ..bdd.synthesis import disabling_conditions, supcon as bdd_supcon, verify_conditions
     except ImportError as exc:  # dd (CUDD) is an optional dependency
         from ..checks.engines import UnknownEngineError
 
@@ -210,11 +218,25 @@ def _monolithic(m, model, engine, name, limits, timeout, limit_states, max_enume
     lines.append(f"supC: {b.states:,} states, {b.transitions:,} transitions, {b.rounds} round(s), "
                  f"{b.seconds:.2f} s (bdd)")
     if kind == "conditions":
-        conds = disabling_conditions(b)
+        conds = disabling_conditions(b, care=care)
+        check = verify_conditions(b, conds, deadline=limits.deadline)
         doc["conditions"] = len(conds)
+        doc["care"] = care
         doc["plant_only"] = sum(d.plant_only for d in conds)
+        doc["sizes"] = {"nodes_before": sum(d.nodes_before for d in conds), "nodes": sum(d.nodes for d in conds),
+                        "components_before": sum(d.components_before for d in conds),
+                        "components": sum(len(d.components) for d in conds),
+                        "paths": sum(d.cubes for d in conds if d.cubes >= 0),
+                        "unprinted": sum(d.predicate is None for d in conds)}
+        doc["verified"] = check.holds
         lines.append(f"disabling conditions: {len(conds)} controllable event(s) disabled somewhere, "
-                     f"{doc['plant_only']} of them over plant states only")
+                     f"{doc['plant_only']} of them over plant states only; BDD nodes {doc['sizes']['nodes_before']:,} "
+                     f"-> {doc['sizes']['nodes']:,}, components mentioned {doc['sizes']['components_before']} -> "
+                     f"{doc['sizes']['components']} (summed over the events)")
+        if not check.holds:
+            _unknown(doc, as_json, f"the guarded closed loop could not be checked: {check.reason} (nothing written)"
+                     if check.holds is None else f"internal error: {check.reason} (nothing written)")
+        lines.append(f"closed loop G || E guarded by the conditions = the supC's: verified ({check.reason})")
         return conds, None, EXIT_PASS
     if b.states > max_enumerate:
         _unknown(doc, as_json, f"the BDD supC has {b.states:,} states, more than --max-enumerate {max_enumerate:,} "
