@@ -107,6 +107,21 @@ def test_disabling_conditions_are_written(tmp_path, ext):
         assert conds["start1"]["predicate"] == "buffer == full"
     else:
         assert "start1: buffer == full" in text
+    assert "guarded by the conditions = the supC's: verified" in r.output
+
+
+def test_disabling_conditions_with_the_specifications_in_the_loop(tmp_path):
+    """--care loop (CIF's care set): only what the specification automata do not disable themselves."""
+    pytest.importorskip("dd.cudd")
+    out = tmp_path / "cond.json"
+    r = _run("synth", MODELS[0], "-o", out, "--output-kind", "conditions", "--care", "loop", "--json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output)
+    assert doc["verified"] is True and doc["care"] == "loop"
+    plants = json.loads(_run("synth", MODELS[0], "-o", tmp_path / "p.json", "--output-kind", "conditions",
+                             "--json").output)
+    assert doc["conditions"] <= plants["conditions"] and plants["verified"] is True
+    assert json.loads(out.read_text())["care"] == "loop"
 
 
 def test_synth_refusals_exit_2_before_any_work(tmp_path):

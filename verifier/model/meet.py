@@ -252,9 +252,10 @@ def marked_reachable_local(components: Sequence[Automaton], state: Sequence[int]
 
     A subsystem in which no marked state is reachable from ``state`` proves that none is
     reachable in the product (see the module note); otherwise the next ring of neighbours
-    joins, up to the whole product, whose answer is final.  Parameters and result as
-    :func:`marked_reachable` (``max_states`` bounds each search; the reason names the
-    subsystem that decided).
+    joins, up to the whole product, whose answer is final.  The whole product is tried
+    first on an eighth of ``max_states`` (one side may be tiny), each subsystem on a
+    quarter, the whole product last on all of it.  Parameters and result as
+    :func:`marked_reachable` (the reason names the subsystem that decided).
     """
     comps = tuple(components)
     start = tuple(int(q) for q in state)
@@ -268,9 +269,15 @@ def marked_reachable_local(components: Sequence[Automaton], state: Sequence[int]
     region = {i for i, a in enumerate(comps) if not a.marked[start[i]]}
     if not region:
         return Meeting(True, "the state is marked", direction="meet")
+    # the whole product first, on an eighth of the budget: when one side is tiny (the backward side
+    # of a blocking line holds two states) it decides at once, where a subsystem, less constrained,
+    # may have a large backward side
+    m = marked_reachable(comps, start, max_states=max(1, max_states // 8), deadline=deadline, limits=limits)
+    if m.reachable is not None or (deadline is not None and time.monotonic() > deadline):
+        return m
     while len(region) < len(comps):
         idx = sorted(region)
-        m = marked_reachable([comps[i] for i in idx], [start[i] for i in idx], max_states=max_states,
+        m = marked_reachable([comps[i] for i in idx], [start[i] for i in idx], max_states=max(1, max_states // 4),
                              deadline=deadline, limits=limits)
         if m.reachable is False:
             names = ", ".join(comps[i].name for i in idx[:6]) + (", ..." if len(idx) > 6 else "")
