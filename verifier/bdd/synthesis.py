@@ -308,9 +308,10 @@ class DisablingCondition:
         The simplified condition over the current variables of ``G || E``.
     predicate : str or None
         The condition in the predicate language (None when it has more than
-        ``max_cubes`` paths; ``cubes`` says how many).
+        ``max_cubes`` disjuncts; ``cubes`` is then -1).
     cubes : int
-        Paths of the simplified BDD to true (the disjuncts of ``predicate``).
+        Disjuncts of ``predicate``: the BDD's paths to true read one component at a
+        time (:func:`_component_cubes`).
     components : tuple of str
         The components the condition mentions.
     plant_only : bool
@@ -320,7 +321,7 @@ class DisablingCondition:
     nodes : int
         BDD nodes of ``condition``.
     nodes_before, cubes_before : int
-        Nodes and paths of the unsimplified condition ``D`` (``cubes_before`` -1 beyond ``max_cubes``).
+        Nodes and disjuncts of the unsimplified condition ``D`` (``cubes_before`` -1 beyond ``max_cubes``).
     components_before : int
         Components ``D`` depends on.
     """
@@ -354,49 +355,6 @@ class GuardCheck:
     holds: bool | None
     reason: str
     states: int = 0
-
-
-def _cubes(enc: Encoding, f, limit: int):
-    """Paths of ``f`` to true as partial assignments (var -> bool); None beyond ``limit`` paths."""
-    out = []
-    stack = [(f, {})]
-    while stack:
-        g, asg = stack.pop()
-        if g == enc.true:
-            out.append(asg)
-            if len(out) > limit:
-                return None
-            continue
-        if g == enc.false:
-            continue
-        lo, hi = g.low, g.high
-        if g.negated:
-            lo, hi = ~lo, ~hi
-        v = g.var
-        stack.append((hi, {**asg, v: True}))
-        stack.append((lo, {**asg, v: False}))
-    return out
-
-
-def _cube_text(enc: Encoding, asg) -> str:
-    comps = enc.components
-    atoms = []
-    for c, a in enumerate(comps):
-        bits = enc.x[c]
-        if not any(v in asg for v in bits):
-            continue
-        b = len(bits)
-        vals = [q for q in range(a.n_states)
-                if all(asg.get(v, bool((q >> (b - 1 - k)) & 1)) == bool((q >> (b - 1 - k)) & 1)
-                       for k, v in enumerate(bits))]
-        if len(vals) == a.n_states:
-            continue
-        name = _quote(a.name)
-        if len(vals) == 1:
-            atoms.append(f"{name} == {_quote(a.states[vals[0]])}")
-        else:
-            atoms.append(f"{name} in {{{', '.join(_quote(a.states[q]) for q in vals)}}}")
-    return " and ".join(atoms) if atoms else "true"
 
 
 def _mentioned(enc: Encoding, f) -> list[int]:
