@@ -117,7 +117,7 @@ def test_a_forged_livelock_beyond_the_budget_is_rejected(baseline, tmp_path, mon
 
     a = audit(_edited(baseline, tmp_path, forge, check=1))
     i = next(i for i in a.items if i.name == "counterexample ok")
-    assert not a.valid and i.status == "failed", a.to_json()
+    assert a.failed and not a.valid and i.status == "failed", a.to_json()
     assert "a marked state is reachable" in i.message and "BDD search" in i.message
 
 
@@ -137,7 +137,7 @@ def test_a_claim_of_the_bdd_engine_is_not_settled_by_it(baseline, tmp_path, monk
     monkeypatch.setattr(runners, "SETTLE_STATES", 1)
     a = audit(path)
     i = _item(a)
-    assert a.valid and a.undecided and i.status == "undecided", a.to_json()
+    assert not a.valid and not a.failed and a.undecided and i.status == "undecided", a.to_json()
     assert "claimed by the bdd engine" in i.message and "BDD search" not in i.message
     r = run("certificate", "audit", path)
     assert r.exit_code == 3 and "UNDECIDED" in r.output

@@ -1217,25 +1217,33 @@ class AuditItem:
 
 @dataclass(frozen=True)
 class Audit:
-    """The outcome of :func:`audit`: valid iff no item failed."""
+    """The outcome of :func:`audit`, three-valued: ``failed`` (some item failed),
+    ``undecided`` (none failed, a bound left some open) or ``valid`` (neither)."""
 
     file: str
     items: tuple[AuditItem, ...]
 
     @property
-    def valid(self) -> bool:
-        return not any(i.status == "failed" for i in self.items)
+    def failed(self) -> bool:
+        """Some obligation failed: the certificate is invalid."""
+        return any(i.status == "failed" for i in self.items)
 
     @property
     def undecided(self) -> bool:
-        """Some obligation is neither met nor failed (a bound left it open): not a valid audit either."""
-        return any(i.status == "undecided" for i in self.items)
+        """No obligation failed but some is neither met nor failed (a bound left it open)."""
+        return not self.failed and any(i.status == "undecided" for i in self.items)
+
+    @property
+    def valid(self) -> bool:
+        """Every obligation met (or skipped with a reason): neither failed nor undecided."""
+        return not self.failed and not self.undecided
 
     def to_json(self) -> dict[str, Any]:
         counts: dict[str, int] = {}
         for i in self.items:
             counts[i.status] = counts.get(i.status, 0) + 1
-        return {"file": self.file, "valid": self.valid, "undecided": self.undecided, "counts": counts,
+        return {"file": self.file, "valid": self.valid, "failed": self.failed, "undecided": self.undecided,
+                "counts": counts,
                 "items": [i.to_json() for i in self.items]}
 
 

@@ -405,10 +405,10 @@ def audit_cmd(file, rerun, as_json, timeout):
     if as_json:
         click.echo(json_dumps(a.to_json(), indent=1))
     else:
-        click.echo(f"{file}: {'INVALID' if not a.valid else 'UNDECIDED' if a.undecided else 'VALID'}")
+        click.echo(f"{file}: {'INVALID' if a.failed else 'UNDECIDED' if a.undecided else 'VALID'}")
         for i in a.items:
             click.echo(f"  {i.status:<7} {i.name}: {i.message}")
-    sys.exit(EXIT_FAIL if not a.valid else EXIT_UNKNOWN if a.undecided else EXIT_PASS)
+    sys.exit(EXIT_FAIL if a.failed else EXIT_UNKNOWN if a.undecided else EXIT_PASS)
 
 
 # -- pictures -------------------------------------------------------------------------------------
