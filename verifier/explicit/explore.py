@@ -59,7 +59,7 @@ from .product import ProductStateNames, SyncProduct
 from ..errors import LimitReached
 from ..resources import NO_LIMITS, Limits, Progress
 from ..result import Step, Trace
-from .statespace import Growable, kernel_mode, kernels, make_index, parent_path
+from .statespace import SMALL_BATCH, Growable, kernel_mode, kernels, make_index, parent_path
 
 __all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER"]
 
@@ -377,6 +377,7 @@ def explore(
     one_word = layout.n_words == 1
     mode = kernel_mode()
     kern = None  # the compiled kernels, once they run (VERIFIER_KERNEL; auto: from KERNEL_AFTER states on)
+    fused = None  # the scratch of the one-pass kernel, where it applies (one key word, no admit, one thread)
     n_trans = 0
     start, end = 0, 1
     found = bool(bad_chunks)
@@ -387,6 +388,8 @@ def explore(
             if kern is not None:
                 flat = _flat_tables(sp)
                 index.kernel = kern
+                if one_word and admit is None and record_edges in (False, "reverse") and kern.threads() == 1:
+                    fused = _Work(flat[2].shape[0])
             else:
                 mode = "numpy"
         for a in range(start, end, chunk):
@@ -404,7 +407,11 @@ def explore(
                             base_k = np.flatnonzero(~viol)
                 if base_k is None:
                     base_k = np.arange(b - a)
-                n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
+                if fused is not None:
+                    n_trans, found = _chunk_fused(kern, flat, fused, space, index, L, K, base_k, a, predicate,
+                                                  record_edges == "reverse", n_trans, found, e_src, bad_chunks)
+                else:
+                    n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
                                                record_edges, ev_dtype, n_trans, found, e_src, e_ev, e_dst, bad_chunks)
                 stop = limits.exceeded(index.size)
                 if stop:
@@ -530,7 +537,7 @@ def explore(
     if bad_chunks:
         space.bad = np.sort(np.concatenate(bad_chunks))
     if record_edges == "reverse":
-        space.reverse_edges = np.concatenate(e_src) if e_src else np.empty(0, np.int64)
+        space.reverse_edges = (e_src[0] if len(e_src) == 1 else np.concatenate(e_src)) if e_src else np.empty(0, np.int64)
         e_src.clear()
     elif record_edges:
         cat = lambda xs, dt: np.concatenate(xs) if xs else np.empty(0, dt)  # noqa: E731
@@ -608,6 +615,78 @@ def _chunk_kernel(kern, flat, space, index, L, K, base, a, one_word, admit, pred
             if bad.size:
                 bad_chunks.append((first + bad).astype(np.int32))
                 found = True
+    return n_trans, found
+
+
+class _Work:
+    """Scratch arrays of the one-pass kernel, reused from chunk to chunk (grown when a chunk needs more)."""
+
+    def __init__(self, n_event_words: int):
+        self.en = np.empty((0, n_event_words), np.uint64)
+        self.cap = 0
+        self.m_arrays: tuple = ()
+
+    def enabled(self, rows: int) -> np.ndarray:
+        """Room for the enabled-event bit sets of ``rows`` rows."""
+        if self.en.shape[0] < rows:
+            self.en = np.empty((rows, self.en.shape[1]), np.uint64)
+        return self.en
+
+    def scratch(self, m: int) -> tuple:
+        """``kb, rb, ids, win, pslot, last`` of :func:`~verifier.explicit.kernel.expand_chunk` for ``m`` successors."""
+        if self.cap < m:
+            self.cap = max(m, 2 * self.cap)
+            n = self.cap
+            self.m_arrays = (np.empty(n, np.int64), np.empty(n, np.int32), np.empty(n, np.int32), np.zeros(n, np.int32),
+                             np.empty(n, np.int64), np.empty(n, np.int64))
+        return self.m_arrays
+
+
+_NO_EDGES = np.empty(0, np.int64)
+
+
+def _chunk_fused(kern, flat, work, space, index, L, K, base, a, predicate, record, n_trans, found, e_src,
+                 bad_chunks):
+    """One chunk of :func:`explore` by the one-pass kernel (:func:`verifier.explicit.kernel.expand_chunk`).
+
+    The successors are looked up (or inserted) as they are computed, and the new states and edges written
+    straight into the state space's buffers: no key, id or row arrays per successor.  Same result as
+    :func:`_chunk_kernel` (and the numpy path), except that the reverse edges of a chunk come in another
+    order (a set: :class:`ReverseGraph` sorts them).
+    """
+    coff, dis, all_ev, ev_ptr, pcomp, pword, poff, cols, dks = flat
+    n_events = ev_ptr.shape[0] - 1
+    counts = np.zeros(n_events, np.int64)
+    base = np.ascontiguousarray(base, dtype=np.int64)
+    K = np.ascontiguousarray(K, dtype=np.int64)
+    en = work.enabled(base.shape[0])
+    m = kern.enabled_counts(L, base, coff, dis, all_ev, en, counts)
+    if m == 0:
+        return n_trans, found
+    tables = index.word_tables(m)
+    if tables is None:  # (the id limit is near: the step by step path raises it exactly)
+        return _chunk_kernel(kern, flat, space, index, L, K, base, a, True, None, predicate,
+                             "reverse" if record else False, np.int32, n_trans, found, e_src, [], [], bad_chunks)
+    dense, dmap, table, kbuf = tables
+    size = index.size
+    lbuf = space._local.reserve(m)
+    pbuf = space._parent.reserve(m)
+    ebuf = space._pevent.reserve(m)
+    edges = np.empty(m, np.int64) if record else _NO_EDGES  # (the pages past the chunk's edges are never touched)
+    n_new, ne = kern.expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, m <= SMALL_BATCH, dense,
+                                  dmap, table, kbuf, size, lbuf, pbuf, ebuf, record, edges, 0, *work.scratch(m))
+    index.word_commit(n_new)
+    space._local.commit(n_new)
+    space._parent.commit(n_new)
+    space._pevent.commit(n_new)
+    if record:
+        e_src.append(edges[:ne])
+    n_trans += m
+    if n_new and predicate is not None:
+        bad = np.flatnonzero(predicate(lbuf[size : size + n_new]))
+        if bad.size:
+            bad_chunks.append((size + bad).astype(np.int32))
+            found = True
     return n_trans, found
 
 

@@ -58,14 +58,17 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from numba import config, njit, prange, set_num_threads
+from llvmlite import ir
+from numba import config, njit, prange, set_num_threads, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ..errors import SettingError
 
 __all__ = [
     "insert_word", "insert_dense", "insert_words", "place_word", "place_words", "lookup_word",
     "successors_word", "successors_words", "new_states", "pack_reverse", "threads",
-    "lookup_word_par", "lookup_dense_par", "successors_word_par",
+    "lookup_word_par", "lookup_dense_par", "successors_word_par", "enabled_counts", "expand_chunk",
 ]
 
 
@@ -91,6 +94,31 @@ def threads() -> int:
             set_num_threads(n)
         _THREADS.append(n)
     return _THREADS[0]
+
+@intrinsic
+def _prefetch(typingctx, arr, idx):
+    """Ask the CPU to bring ``arr[idx]`` into the cache (LLVM's ``prefetch``; no effect on the result).
+
+    The look-ups of a batch are random accesses to a table larger than the caches; prefetching the slots of
+    the keys a few dozen positions ahead overlaps their misses (about 1.7x faster look-ups here).
+    """
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]], wraparound=False)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])  # read, keep in all levels, data
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+_AHEAD = 32  # how many keys ahead the look-ups prefetch (two steps for the hash index: its slot, then its key)
 
 _FIB = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -541,3 +569,169 @@ def successors_word_par(L, K, base, coff, dis, all_ev, ev_ptr, pcomp, poff, dks,
         hi = (t + 1) * nb // nblocks
         _fill_block(L, K, base, lo, hi, en, ev_ptr, pcomp, poff, dks, pos[t].copy(), rows, out)
     return rows, out
+
+
+
+# -- one chunk in one pass: successors, state index, edges and new states (no intermediate key arrays) -----------
+
+@njit(cache=True, nogil=True)
+def enabled_counts(L, base, coff, dis, all_ev, en, counts):
+    """The enabled-event bit sets of the rows ``base`` into ``en`` (rows x words) and per-event counts; their sum."""
+    _enabled(L, base, coff, dis, all_ev, en, counts)
+    m = 0
+    for j in range(counts.shape[0]):
+        m += counts[j]
+    return m
+
+
+@njit(cache=True, nogil=True)
+def expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, first_wins,
+                 dense, dmap, table, kbuf, size, lbuf, pbuf, ebuf, record, edges, n_edges,
+                 kb, rb, ids, win, pslot, last):
+    """Expand a chunk in one pass: look up or insert every successor, record edges and new states.
+
+    ``L``, ``K``: the chunk's local rows and one-word keys; ``base`` the rows to expand (ascending), ``en`` and
+    ``counts`` their enabled events and the per-event counts (:func:`enabled_counts`).  The state index is
+    ``dmap`` (``dense``: ``dmap[key]`` = id + 1, 0 absent) or the hash ``table`` of ids (-1 empty, room for
+    every successor at load 1/2) over ``kbuf``, the keys by id (``size`` stored).  The new states' keys,
+    local rows, parents (row + ``a``) and events are written at ``size ..`` of ``kbuf``, ``lbuf``, ``pbuf``,
+    ``ebuf``; with ``record``, the edges ``dst << 32 | src`` (self-loops left out, in no particular order) at
+    ``edges[n_edges ..]``.  Scratch, of at least the successor count ``m``, reused from chunk to chunk:
+    ``kb`` (int64), ``rb``, ``ids`` (int32), ``pslot``, ``last`` (int64) and ``win`` (int32, all zero on
+    entry and on return).  Returns ``(new states, edges end)``.
+
+    The result is the numpy path's, step for step: the successors are listed event by event, rows ascending
+    (:func:`successors_word`), inserted in that order (:func:`insert_word`, :func:`insert_dense`: new ids in
+    order of each new key's last occurrence, or with ``first_wins`` its first), and the new states' rows
+    written as :func:`new_states` does; only nothing is allocated, and the keys, ids and rows of the
+    successors never leave this function.
+    """
+    nb = base.shape[0]
+    nwe = en.shape[1]
+    k = L.shape[1]
+    n_events = counts.shape[0]
+    # 1. the successor keys, event by event (rows ascending within an event: the look-ups of an event then
+    #    meet stored states in id order, which keeps the key store's cache lines warm)
+    pos = np.empty(n_events + 1, np.int64)
+    m = 0
+    for j in range(n_events):
+        pos[j] = m
+        m += counts[j]
+    pos[n_events] = m
+    for bi in range(nb):
+        r = base[bi]
+        kr = K[r]
+        for w in range(nwe):
+            e = en[bi, w]
+            while e:
+                j = w * 64 + _low_bit(e)
+                e &= e - np.uint64(1)
+                key = kr
+                for q in range(ev_ptr[j], ev_ptr[j + 1]):
+                    key += dks[poff[q] + np.int64(L[r, pcomp[q]])]
+                i = pos[j]
+                kb[i] = key
+                rb[i] = r
+                pos[j] = i + 1
+    # 2. look-up or provisional insert (markers: -1 - p in the dense map, -2 - p in the hash table); ``ids``
+    #    gets the stored id or -2 - p.  (No other store depends on a look-up here: a store whose address waits
+    #    for a cache miss, such as appending an edge unless it is a self-loop, stalls the look-ups behind it.)
+    mask = table.shape[0] - 1
+    shift = _shift(max(table.shape[0], 1))
+    npro = 0
+    for i in range(m):
+        if dense:
+            if i + _AHEAD < m:
+                _prefetch(dmap, kb[i + _AHEAD])
+        else:
+            if i + 2 * _AHEAD < m:
+                _prefetch(table, _home_word(kb[i + 2 * _AHEAD], shift))
+            if i + _AHEAD < m:
+                t = table[_home_word(kb[i + _AHEAD], shift)]
+                if t >= 0:
+                    _prefetch(kbuf, t)
+        key = kb[i]
+        if dense:
+            t = dmap[key]
+            if t > 0:
+                ids[i] = t - 1
+            elif t == 0:
+                dmap[key] = -1 - npro
+                last[npro] = i
+                ids[i] = -2 - npro
+                npro += 1
+            else:
+                if not first_wins:
+                    last[-1 - np.int64(t)] = i
+                ids[i] = t - 1
+        else:
+            s = _home_word(key, shift)
+            while True:
+                t = table[s]
+                if t == -1:
+                    table[s] = -2 - npro
+                    pslot[npro] = s
+                    last[npro] = i
+                    ids[i] = -2 - npro
+                    npro += 1
+                    break
+                if t >= 0:
+                    if kbuf[t] == key:
+                        ids[i] = t
+                        break
+                elif kb[last[-2 - np.int64(t)]] == key:
+                    if not first_wins:
+                        last[-2 - np.int64(t)] = i
+                    ids[i] = t
+                    break
+                s = (s + 1) & mask
+    ne = n_edges
+    if npro == 0:
+        if record:
+            for i in range(m):
+                src = np.int64(rb[i]) + a
+                if ids[i] != src:
+                    edges[ne] = (np.int64(ids[i]) << 32) | src
+                    ne += 1
+        return 0, ne
+    # 3. new ids in order of the winning positions; the new states' keys, rows, parents and events
+    for p in range(npro):
+        win[last[p]] = p + 1
+    c = 0
+    j = 0
+    for i in range(m):
+        if win[i]:
+            while i >= pos[j]:  # (pos[j] is now the end of event j's successors)
+                j += 1
+            p = win[i] - 1
+            win[i] = 0
+            nid = size + c
+            c += 1
+            last[p] = nid
+            key = kb[i]
+            if dense:
+                dmap[key] = nid + 1
+            else:
+                table[pslot[p]] = nid
+            kbuf[nid] = key
+            r = rb[i]
+            for x in range(k):
+                lbuf[nid, x] = L[r, x]
+            for q in range(ev_ptr[j], ev_ptr[j + 1]):
+                cc = pcomp[q]
+                lbuf[nid, cc] = cols[poff[q] + np.int64(L[r, cc])]
+            pbuf[nid] = r + a
+            ebuf[nid] = j
+            if c == npro:
+                break
+    # 4. the edges, self-loops left out
+    if record:
+        for i in range(m):
+            t = np.int64(ids[i])
+            if t < 0:
+                t = last[-2 - t]
+            src = np.int64(rb[i]) + a
+            if t != src:
+                edges[ne] = (t << 32) | src
+                ne += 1
+    return npro, ne

@@ -45,11 +45,12 @@ import numpy as np
 from ..errors import SettingError
 
 __all__ = ["Layout", "DenseIndex", "HashIndex", "AdaptiveIndex", "make_index", "Growable", "DENSE_EAGER", "DENSE_LIMIT",
-           "kernels", "KERNEL_ENV"]
+           "kernels", "KERNEL_ENV", "SMALL_BATCH"]
 
 DENSE_LIMIT = 1 << 27  # slots (512 MiB of int32) for the dense index
 DENSE_EAGER = 1 << 24  # slots (64 MiB of int32): up to here the dense index is taken at once, beyond it adaptively
 _SMALL = 8  # batches up to this size take the scalar path of DenseIndex (same result, less overhead)
+SMALL_BATCH = _SMALL  # (their new states are numbered in order of first occurrence, the others' of last occurrence)
 _PARALLEL = 1 << 15  # batches of at least this many keys are looked up by all threads first (compiled kernels)
 _WORD_CAP = 1 << 62
 _FIB = np.uint64(0x9E3779B97F4A7C15)  # 2^64 / golden ratio (Fibonacci hashing of one-word keys)
@@ -72,6 +73,14 @@ class Growable:
         m = rows.shape[0]
         if m == 0:
             return
+        self.reserve(m)[self._n : self._n + m] = rows
+        self._n += m
+
+    def view(self) -> np.ndarray:
+        return self._buf[: self._n]
+
+    def reserve(self, m: int) -> np.ndarray:
+        """The buffer, with room for ``m`` more rows after the ``len(self)`` stored (fill them, then :meth:`commit`)."""
         need = self._n + m
         if need > self._buf.shape[0]:
             cap = self._buf.shape[0]
@@ -80,11 +89,11 @@ class Growable:
             new = np.empty((cap,) + self._buf.shape[1:], dtype=self._buf.dtype)
             new[: self._n] = self._buf[: self._n]
             self._buf = new
-        self._buf[self._n : need] = rows
-        self._n = need
+        return self._buf
 
-    def view(self) -> np.ndarray:
-        return self._buf[: self._n]
+    def commit(self, m: int) -> None:
+        """Count ``m`` more rows as stored (written into the buffer of :meth:`reserve`)."""
+        self._n += m
 
     @property
     def nbytes(self) -> int:
@@ -209,6 +218,23 @@ class _Index:
         """Keys of all states, in id order, shape ``(size, n_words)``."""
         return self._keys.view()
 
+    def word_tables(self, m: int):
+        """The arrays the one-pass kernel (:func:`verifier.explicit.kernel.expand_chunk`) updates, or None.
+
+        ``(dense, dmap, table, kbuf)`` with room for ``m`` more states (the hash table then at most half
+        full): the dense map or the hash table of ids, and the one-word keys by id.  The caller writes the
+        new states' keys at ``kbuf[size ..]``, then calls :meth:`word_commit`.  None where the kernel does
+        not apply (keys of several words, or ``m`` more states could pass the id limit): use :meth:`insert`.
+        """
+        return None
+
+    def word_commit(self, m: int) -> None:
+        """Count the ``m`` new states the kernel wrote into the arrays of :meth:`word_tables`."""
+        raise NotImplementedError
+
+
+_NO_TABLE = np.full(1, -1, dtype=np.int32)  # the table argument of a dense index's kernel call (never read)
+
 
 class DenseIndex(_Index):
     """State index over a one-word key space of at most :data:`DENSE_LIMIT` slots.
@@ -258,6 +284,14 @@ class DenseIndex(_Index):
         is_new[pos[win]] = True
         self._keys.append(kn[win, None])
         return v, is_new
+
+    def word_tables(self, m: int):
+        if self.size + m > MAX_STATES:
+            return None
+        return True, self._map, _NO_TABLE, self._keys.reserve(m).reshape(-1)
+
+    def word_commit(self, m: int) -> None:
+        self._keys.commit(m)
 
     def _insert_kernel(self, keys):
         n = keys.shape[0]
@@ -432,6 +466,16 @@ class HashIndex(_Index):
             return self._insert_word(np.ascontiguousarray(keys[:, 0], dtype=np.int64))
         return self._insert_words(keys)
 
+    def word_tables(self, m: int):
+        if self.n_words != 1 or self.size + m > MAX_STATES:
+            return None
+        self._grow(self.size + m)
+        self._reserve_word(m)
+        return False, _NO_TABLE, self._table, self._kbuf
+
+    def word_commit(self, m: int) -> None:
+        self._n1 += m
+
     def _insert_kernel(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`insert` by the compiled kernels (same ids, same table invariant)."""
         n = keys.shape[0]
@@ -544,15 +588,21 @@ class HashIndex(_Index):
         self._append_word(kn[wj])
         return ids, is_new
 
-    def _append_word(self, kn: np.ndarray) -> None:
-        size, m = self._n1, kn.shape[0]
+    def _reserve_word(self, m: int) -> None:
+        """Room for ``m`` more one-word keys in ``_kbuf``, its last entry staying the sentinel -1."""
+        size = self._n1
         if size + m + 1 > self._kbuf.shape[0]:
             cap = self._kbuf.shape[0]
             while size + m + 1 > cap:
                 cap *= 2
-            buf = np.full(cap, -1, dtype=np.int64)
+            buf = np.empty(cap, dtype=np.int64)
             buf[:size] = self._kbuf[:size]
+            buf[-1] = -1
             self._kbuf = buf
+
+    def _append_word(self, kn: np.ndarray) -> None:
+        size, m = self._n1, kn.shape[0]
+        self._reserve_word(m)
         self._kbuf[size : size + m] = kn
         self._n1 = size + m
 
@@ -659,6 +709,18 @@ class AdaptiveIndex(_Index):
 
     def insert(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         out = self._impl.insert(keys)
+        self._settle()
+        return out
+
+    def word_tables(self, m: int):
+        return self._impl.word_tables(m)
+
+    def word_commit(self, m: int) -> None:
+        self._impl.word_commit(m)
+        self._settle()
+
+    def _settle(self) -> None:
+        """Move to the dense map once the hash index holds at least its bytes."""
         if not self.dense and self._impl.nbytes >= 4 * self.space:
             old = self._impl
             new = DenseIndex(self.space)
@@ -667,7 +729,6 @@ class AdaptiveIndex(_Index):
             new._keys.append(stored)
             new.kernel = old.kernel
             self._impl = new
-        return out
 
 
 def make_index(layout: Layout, *, dense_limit: int = DENSE_LIMIT, dense_eager: int = DENSE_EAGER):
