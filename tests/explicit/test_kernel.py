@@ -119,7 +119,7 @@ def _space_tuple(s, edges):
            s.local.tolist(), s.parent.tolist(), s.parent_event.tolist(), [v.tolist() for v in s.violations],
            s.bad.tolist()]
     if edges == "reverse":
-        out.append(np.sort(s.reverse_edges).tolist())  # (a set: the one-pass kernel writes a chunk's in another order)
+        out.append(s.reverse_edges.tolist())  # (in the same order too: event by event, rows ascending, per chunk)
     elif edges:
         out.append([None if e is None else e.tolist() for e in s.edges])
     return out

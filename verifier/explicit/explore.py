@@ -121,10 +121,34 @@ class StateSpace:
         self.violations = (np.empty(0, np.int32), np.empty(0, np.int32), np.empty(0, np.int32))
         self.bad = np.empty(0, np.int32)
         self.edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.reverse_edges: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse_chunks: list | None = None  # (the same, per chunk, until someone asks for one array)
+        self.kernel = None  # the compiled kernels (verifier.explicit.kernel) if the search ran them
         self.seconds = 0.0
 
     # -- data ------------------------------------------------------------------------
+
+    @property
+    def reverse_edges(self) -> np.ndarray | None:
+        """The edges of ``record_edges="reverse"``: ``dst << 32 | src`` (int64), self-loops left out; else None."""
+        if self._reverse_chunks is not None:
+            ch, self._reverse_chunks = self._reverse_chunks, None
+            self._reverse = (ch[0] if len(ch) == 1 else np.concatenate(ch)) if ch else np.empty(0, np.int64)
+        return self._reverse
+
+    @reverse_edges.setter
+    def reverse_edges(self, value: np.ndarray | None) -> None:
+        self._reverse_chunks = None
+        self._reverse = value
+
+    def take_reverse_chunks(self) -> list | None:
+        """Hand over the reverse edges as the search recorded them (a list of arrays; the space keeps none)."""
+        if self._reverse_chunks is None:
+            if self._reverse is None:
+                return None
+            self._reverse_chunks = [self._reverse]
+        ch, self._reverse_chunks, self._reverse = self._reverse_chunks, None, None
+        return ch
 
     @property
     def n_states(self) -> int:
@@ -537,12 +561,13 @@ def explore(
     if bad_chunks:
         space.bad = np.sort(np.concatenate(bad_chunks))
     if record_edges == "reverse":
-        space.reverse_edges = (e_src[0] if len(e_src) == 1 else np.concatenate(e_src)) if e_src else np.empty(0, np.int64)
+        space._reverse_chunks = list(e_src)  # (concatenated when asked for: ReverseGraph may not need to)
         e_src.clear()
     elif record_edges:
         cat = lambda xs, dt: np.concatenate(xs) if xs else np.empty(0, dt)  # noqa: E731
         ev = None if record_edges == "pairs" else cat(e_ev, ev_dtype)
         space.edges = (cat(e_src, np.int32), ev, cat(e_dst, np.int32))
+    space.kernel = kern
     space.seconds = time.monotonic() - t0
     return space
 
@@ -722,12 +747,32 @@ class ReverseGraph:
     packed edges directly, and they are sorted in place (``consume=True``
     hands the array over: the space keeps no edges afterwards), so building
     the lists needs 4 bytes an edge beyond them.  Each list is sorted and may
-    repeat a predecessor reached by two events.  ``events`` restricts the
+    repeat a predecessor reached by two events.  After a search by the
+    compiled kernels, ``consume=True`` places the recorded chunks by a
+    counting sort instead (:func:`verifier.explicit.kernel.place_sources`),
+    and each list is in recording order: the same sets, so the same backward
+    search.  ``events`` restricts the
     graph to the edges labelled with those global event indices.
     """
 
     def __init__(self, space: "StateSpace", events: Sequence[int] | None = None, *, consume: bool = False):
         n = space.n_states
+        self.n_states = n
+        if consume and events is None and space.kernel is not None and space._reverse_chunks is not None:
+            # the compiled path: a counting sort by target over the recorded chunks, each released once
+            # placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the lists then
+            # keep the recording order, not sorted
+            kern = space.kernel
+            chunks = space.take_reverse_chunks()
+            counts = np.zeros(n + 1, np.int64)
+            for c in chunks:
+                kern.count_targets(c, counts)
+            self.indptr = np.cumsum(counts)
+            fill = self.indptr[:-1].copy()
+            self.preds = np.empty(int(self.indptr[-1]), np.int32)
+            while chunks:
+                kern.place_sources(chunks.pop(0), fill, self.preds)
+            return
         if space.reverse_edges is not None and events is None:
             packed = space.reverse_edges
             if consume:
@@ -754,7 +799,6 @@ class ReverseGraph:
         packed &= 0xFFFFFFFF
         self.preds = packed.astype(np.int32)
         del packed
-        self.n_states = n
 
     def predecessors(self, states: np.ndarray) -> np.ndarray:
         return expand_csr(self.indptr, self.preds, states)
