@@ -377,6 +377,18 @@ def _enabled(L, base, coff, dis, all_ev, en, counts):
     nb = base.shape[0]
     k = L.shape[1]
     nwe = all_ev.shape[0]
+    if nwe == 1:  # at most 64 events: the bit set in a register (en and dis may alias for the compiler)
+        a0 = all_ev[0]
+        for bi in range(nb):
+            r = base[bi]
+            m = a0
+            for c in range(k):
+                m &= ~dis[coff[c] + np.int64(L[r, c]), 0]
+            en[bi, 0] = m
+            while m:
+                counts[_low_bit(m)] += 1
+                m &= m - np.uint64(1)
+        return
     for bi in range(nb):
         r = base[bi]
         for w in range(nwe):
