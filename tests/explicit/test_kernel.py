@@ -132,7 +132,71 @@ def _both(monkeypatch, sp, **kw):
     b = _space_tuple(explore(sp, **kw), kw.get("record_edges", False))
     _mode(monkeypatch, "auto", after=3, parallel=True)  # numpy first, the (parallel) kernels from 3 states on
     c = _space_tuple(explore(sp, **kw), kw.get("record_edges", False))
+    _mode(monkeypatch, "auto", after=3)  # numpy first, the one-pass kernel (where it applies) from 3 states on
+    d = _space_tuple(explore(sp, **kw), kw.get("record_edges", False))
+    assert d == a
     return a, b, c
+
+
+_INDEXES = {
+    "hash": lambda layout: HashIndex(layout.n_words, capacity=16),  # grows (and is re-placed) many times
+    "adaptive": lambda layout: AdaptiveIndex(max(layout.space_exact, 1), capacity=16),  # hash, then dense part-way
+}
+
+
+def _counting(monkeypatch, name):
+    """Count the calls of ``explore_mod.<name>`` (which path a search took)."""
+    calls = [0]
+    orig = getattr(explore_mod, name)
+
+    def wrapped(*a, **k):
+        calls[0] += 1
+        return orig(*a, **k)
+
+    monkeypatch.setattr(explore_mod, name, wrapped)
+    return calls
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("index", ["default", "hash", "adaptive"])
+@pytest.mark.parametrize("record", [False, "reverse"])
+def test_one_pass_kernel_numbers_as_numpy_on_every_index(monkeypatch, seed, index, record):
+    """The one-pass kernel (expand_chunk) on the dense, hash and adaptive indexes, tiny and large chunks."""
+    comps = _random_components(300 + seed, k=6, n_events=12, max_states=6)
+    sp = SyncProduct(comps)
+    if index != "default":
+        monkeypatch.setattr(explore_mod, "make_index", _INDEXES[index])
+    fused = _counting(monkeypatch, "_chunk_fused")
+    for chunk in (1, 7, 1 << 18):  # one row a chunk: batches of at most eight successors (first occurrences win)
+        a, b, c = _both(monkeypatch, sp, record_edges=record, chunk=chunk)
+        assert a == b == c
+    assert fused[0] > 0
+    if index == "adaptive":
+        _mode(monkeypatch, "numba")
+        assert explore(sp, chunk=7).index.dense or sp.layout.space_exact < 64
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_predecessor_lists_by_counting_equal_the_sorted_ones(monkeypatch, seed):
+    """After a compiled search ReverseGraph places the edge chunks by counting: the same lists, as sets."""
+    from verifier.explicit.explore import ReverseGraph, backward
+
+    comps = _random_components(400 + seed, k=6, n_events=10, max_states=7)
+    sp = SyncProduct(comps)
+    graphs, spaces = [], []
+    for mode in ("numpy", "numba"):
+        _mode(monkeypatch, mode)
+        s = explore(sp, record_edges="reverse", chunk=7)
+        spaces.append(s)
+        graphs.append(ReverseGraph(s, consume=True))
+    g0, g1 = graphs
+    assert spaces[1].kernel is not None and spaces[1].reverse_edges is None  # (handed over)
+    assert np.array_equal(g0.indptr, g1.indptr)
+    for v in range(g0.n_states):
+        lo, hi = g0.indptr[v], g0.indptr[v + 1]
+        assert sorted(g0.preds[lo:hi].tolist()) == sorted(g1.preds[lo:hi].tolist())
+    marked = spaces[0].marked()
+    assert np.array_equal(backward(g0, marked), backward(g1, marked))
 
 
 def _random_components(seed, k, n_events, max_states, p_alpha=0.35, p_def=0.6):
