@@ -36,7 +36,10 @@ Large searches run each chunk through the compiled kernels of
 :mod:`verifier.explicit.kernel` (numba) instead: the enabled events of a row
 come from per-component bit sets of disabled events, each successor key is
 computed and looked up in one loop, and the results (ids, parents, edges,
-counts) are those of the numpy code, which stays the path of small searches,
+counts) are those of the numpy code (with one-word keys, no ``admit`` and one
+thread, one call per chunk of :func:`verifier.explicit.kernel.expand_chunk`,
+which writes the new states and reverse edges straight into the space's
+buffers), which stays the path of small searches,
 of platforms without numba and of ``VERIFIER_KERNEL=numpy``.  With the default
 ``VERIFIER_KERNEL=auto`` the kernels take over at the layer where the search
 holds :data:`KERNEL_AFTER` states, because importing numba and loading the
@@ -350,7 +353,7 @@ def explore(
         ``"reverse"``: only what coreachability needs, in
         ``reverse_edges``: ``dst << 32 | src`` as int64 (8 bytes a
         transition, self-loops left out), which :class:`ReverseGraph` sorts
-        in place).
+        in place, or after a compiled search places chunk by chunk).
     expand_violating : bool
         If False, states with a monitor hit are recorded but not expanded
         (synthesis removes them anyway, and what is reachable only through

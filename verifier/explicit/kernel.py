@@ -30,6 +30,26 @@ change path between chunks:
   for one word, the splitmix64 chain for several) and its linear probing, so
   a table filled by one path is read correctly by the other.
 
+The one-pass kernel
+-------------------
+:func:`expand_chunk` does a whole chunk in one call, in the same order and
+with the same result as the step kernels above (:func:`successors_word`,
+:func:`insert_word` / :func:`insert_dense`, :func:`pack_reverse`,
+:func:`new_states`): the successor keys go into scratch reused from chunk to
+chunk, the look-ups prefetch the table slots (and, for the hash index, the
+stored keys) of the keys 32 and 64 positions ahead (:func:`_prefetch`, LLVM's
+``prefetch`` intrinsic: the look-ups are cache misses in tables larger than
+the caches, and overlapping them is most of the gain), the winners of a batch
+are numbered by one scan of their positions, and the new states' keys, rows,
+parents and events and the reverse edges are written straight into the state
+space's buffers: no per-successor arrays are allocated or copied, and nothing
+goes back to Python per chunk.  Measured (``docs/benchmarks.md``): looking a
+key up as soon as it is computed, row by row, was 4x slower than the listing
+event by event, and a store whose address waits on a look-up (appending an
+edge unless it is a self-loop) stalled the look-ups behind it, hence the
+separate passes.  It applies to one-word keys without ``admit``, on one
+thread; the step kernels remain for the rest.
+
 ``tests/explicit/test_kernel.py`` runs both paths on the Waters-like models
 and on random automata (hypothesis) and compares state numbering, parents,
 transitions, verdicts and counterexamples.
