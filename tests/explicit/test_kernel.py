@@ -315,3 +315,19 @@ def test_a_bad_kernel_setting_is_bad_input_exit_2_never_an_internal_error(tmp_pa
     out = p.stdout + p.stderr  # an error row of the check, exit 2
     assert p.returncode == 2, out
     assert "VERIFIER_KERNEL='fortran'" in out and "internal error" not in out
+
+
+@pytest.mark.parametrize("index", ["default", "hash"])
+def test_one_pass_kernel_stops_at_the_id_limit_as_numpy(monkeypatch, index):
+    """Near the id limit the one-pass kernel hands the chunk to the step path, which raises as numpy does."""
+    comps = _random_components(7, k=6, n_events=10, max_states=7)
+    sp = SyncProduct(comps)
+    if index != "default":
+        monkeypatch.setattr(explore_mod, "make_index", _INDEXES[index])
+    n = explore(sp).n_states
+    assert n > 40
+    monkeypatch.setattr(statespace, "MAX_STATES", 30)
+    for mode in ("numpy", "numba"):
+        _mode(monkeypatch, mode)
+        with pytest.raises(OverflowError):
+            explore(sp, record_edges="reverse", chunk=7)
