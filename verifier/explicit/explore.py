@@ -48,6 +48,7 @@ Limits (states, memory, time) stop the search cleanly: the returned
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -61,7 +62,8 @@ from ..resources import NO_LIMITS, Limits, Progress
 from ..result import Step, Trace
 from .statespace import Growable, kernel_mode, kernels, make_index, parent_path
 
-__all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER"]
+__all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER", "REVERSE_KERNEL_AFTER",
+           "reverse_kernels"]
 
 CHUNK = 1 << 18
 # with VERIFIER_KERNEL=auto, the compiled kernels take over from the layer where the search holds this many
@@ -250,7 +252,13 @@ def _event_tables(sp: SyncProduct, j: int):
         en = col >= 0
         d = np.where(en, col.astype(np.int64) - np.arange(col.shape[0], dtype=np.int64), 0)
         ens.append(en)
-        dks.append(d * stride[p] if d.any() else None)
+        if not d.any():
+            dks.append(None)
+            continue
+        d *= stride[p]
+        # int32 where the deltas fit (the sums stay int64): half the memory of a big component's tables,
+        # e.g. the 326,592-state monolithic supervisor of the AUV's supervisor-equivalence search
+        dks.append(d.astype(np.int32) if -(1 << 31) < d.min() and d.max() < (1 << 31) else d)
     return ens, dks
 
 
@@ -631,6 +639,32 @@ def _first_occurrences(values: np.ndarray, scratch: np.ndarray) -> np.ndarray:
     return values[scratch[values] == pos]
 
 
+#: with VERIFIER_KERNEL=auto and numba not yet imported by the process, the predecessor lists and the backward
+#: search run compiled from this many edges on: below it importing numba (1.0-1.5 s of CPU) costs more than the
+#: compiled counting sort and backward layers save (about 60 ns an edge on agv); once numba is imported (the
+#: forward search used its kernels), from any size
+REVERSE_KERNEL_AFTER = 1 << 25
+
+
+def reverse_kernels(n_edges: int):
+    """The compiled backward kernels (:mod:`verifier.explicit.reverse_kernel`) for a graph of ``n_edges``, or None.
+
+    ``VERIFIER_KERNEL=numpy``: None; ``numba``: the kernels (a :class:`~verifier.errors.SettingError` when numba
+    cannot be imported, as :func:`~verifier.explicit.statespace.kernels`); ``auto``: the kernels when numba is
+    already imported or the graph has :data:`REVERSE_KERNEL_AFTER` edges or more, and numba imports.
+    """
+    mode = kernel_mode()
+    if mode == "numpy":
+        return None
+    if mode == "auto" and n_edges < REVERSE_KERNEL_AFTER and "numba" not in sys.modules:
+        return None
+    if kernels() is None:  # (numba is missing: auto falls back to numpy, numba raises)
+        return None
+    from . import reverse_kernel
+
+    return reverse_kernel
+
+
 class ReverseGraph:
     """Predecessor lists (CSR) of the recorded edges of a :class:`StateSpace`.
 
@@ -669,13 +703,18 @@ class ReverseGraph:
             packed = dst.astype(np.int64)
             packed <<= 32
             packed |= src.astype(np.int64)
+        self.n_states = n
+        self.kernel = reverse_kernels(packed.size)
+        if self.kernel is not None:  # a counting sort: the same lists in linear time
+            self.indptr, self.preds = self.kernel.csr_from_packed(packed, n)
+            del packed
+            return
         packed.sort()
         # row v is packed[indptr[v]:indptr[v+1]]: the packed values in [v << 32, (v + 1) << 32)
         self.indptr = np.searchsorted(packed, np.arange(n + 1, dtype=np.int64) << 32)
         packed &= 0xFFFFFFFF
         self.preds = packed.astype(np.int32)
         del packed
-        self.n_states = n
 
     def predecessors(self, states: np.ndarray) -> np.ndarray:
         return expand_csr(self.indptr, self.preds, states)
@@ -719,18 +758,28 @@ def backward(
         seen &= allowed
     frontier = np.flatnonzero(seen)
     scratch = np.empty(seen.size, dtype=np.int32)
+    kern = getattr(graph, "kernel", None)
+    if kern is not None:
+        frontier = frontier.astype(np.int32)  # (one compiled specialisation: frontiers are int32)
     depth = 0
     count = frontier.size
     while frontier.size:
-        pre = graph.predecessors(frontier)
-        keep = ~seen[pre]
-        if allowed is not None:
-            keep &= allowed[pre]
-        pre = pre[keep]
-        if pre.size == 0:
-            break
-        frontier = _first_occurrences(pre, scratch)
-        seen[frontier] = True
+        if kern is not None:  # the same layers, compiled (the next frontier is written into scratch)
+            k = kern.backward_layer(graph.indptr, graph.preds, frontier, seen,
+                                    seen if allowed is None else allowed, allowed is not None, scratch)
+            if k == 0:
+                break
+            frontier = scratch[:k].copy()
+        else:
+            pre = graph.predecessors(frontier)
+            keep = ~seen[pre]
+            if allowed is not None:
+                keep &= allowed[pre]
+            pre = pre[keep]
+            if pre.size == 0:
+                break
+            frontier = _first_occurrences(pre, scratch)
+            seen[frontier] = True
         count += frontier.size
         depth += 1
         if progress is not None:

@@ -1,0 +1,94 @@
+"""Compiled kernels (numba) for the backward half of a nonblocking check.
+
+Idea
+----
+After the forward search, a nonblocking check builds predecessor lists of
+the recorded edges (:class:`verifier.explicit.explore.ReverseGraph`) and runs
+a backward breadth-first search from the marked states
+(:func:`verifier.explicit.explore.backward`).  On numpy both are whole-array
+passes: the lists come from sorting the edges packed as ``dst << 32 | src``
+(about 20-40 ns an edge: agv's 168 million edges take 5-13 s), and each
+backward layer gathers, masks and de-duplicates its predecessors in five
+temporaries.  On agv the two together were a third of the CLI's time, which
+the forward kernels (:mod:`verifier.explicit.kernel`) do not touch: that is
+why the CLI showed less gain from numba than the forward search alone.
+
+The kernels here do the same work in linear time:
+
+* :func:`csr_from_packed`: a counting sort by target (count, prefix sum,
+  scatter), then each list sorted in place (lists are short: a few entries).
+  The result is exactly the numpy path's: ``indptr`` and the sorted lists,
+  repeated predecessors kept.
+* :func:`backward_layer`: one backward layer, marking each new state once and
+  writing it to the next frontier.  The set of states of every layer is the
+  numpy path's (only their order in the frontier differs, which the result,
+  a mask, does not show), so depth and progress counts are equal too.
+
+Limitations: this module imports numba at import time; the caller
+(:func:`verifier.explicit.explore.reverse_kernels`) imports it only when the
+compiled path is chosen.  ``cache=True``: compiled once per machine, as the
+forward kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["csr_from_packed", "backward_layer"]
+
+_INSERTION = 32  # lists up to this length are sorted by insertion, longer ones by numpy's sort
+
+
+@njit(cache=True, nogil=True)
+def csr_from_packed(packed, n):  # pragma: no cover - compiled
+    """``(indptr, preds)`` of edges packed as ``dst << 32 | src``: row ``v`` is ``preds[indptr[v]:indptr[v+1]]``,
+    sorted ascending, a predecessor repeated once per edge."""
+    m = packed.shape[0]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    for e in range(m):
+        indptr[(packed[e] >> 32) + 1] += 1
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    pos = indptr[:n].copy()
+    preds = np.empty(m, dtype=np.int32)
+    for e in range(m):
+        x = packed[e]
+        d = x >> 32
+        preds[pos[d]] = np.int32(x & 0xFFFFFFFF)
+        pos[d] += 1
+    for v in range(n):
+        a = indptr[v]
+        b = indptr[v + 1]
+        if b - a <= 1:
+            continue
+        if b - a <= _INSERTION:
+            for i in range(a + 1, b):
+                x = preds[i]
+                j = i - 1
+                while j >= a and preds[j] > x:
+                    preds[j + 1] = preds[j]
+                    j -= 1
+                preds[j + 1] = x
+        else:
+            preds[a:b] = np.sort(preds[a:b])
+    return indptr, preds
+
+
+@njit(cache=True, nogil=True)
+def backward_layer(indptr, preds, frontier, seen, allowed, use_allowed, out):  # pragma: no cover - compiled
+    """The states of the next backward layer: unseen (and allowed, with ``use_allowed``) predecessors of
+    ``frontier``, each once.  They are marked in ``seen`` and written to ``out``; returns their number."""
+    k = 0
+    for i in range(frontier.shape[0]):
+        f = frontier[i]
+        for t in range(indptr[f], indptr[f + 1]):
+            p = preds[t]
+            if seen[p]:
+                continue
+            if use_allowed and not allowed[p]:
+                continue
+            seen[p] = True
+            out[k] = p
+            k += 1
+    return k
