@@ -13,7 +13,7 @@ Waters module).
 
 Each run is one fresh process, as a user runs it:
 ``python -m verifier nonblocking FILE --json`` with ``PYTHONPATH`` set to
-the checkout, timed from outside (wall clock, and the peak resident memory of the
+the checkout, timed from outside (wall clock, user CPU seconds, and the peak resident memory of the
 child from ``os.wait4``).  The runs alternate,
 A B A B ..., so a change of load hits both sides alike; the medians are
 reported.  The JSON documents of both sides must be equal apart from their
@@ -52,6 +52,8 @@ def resolve(name: str) -> list[tuple[str, list[str]]]:
         return [(name, [str(AUV), "-c", AUV_PLANTS])]
     if name == "auv":
         return [(name, [str(AUV)])]
+    if name.endswith(".wmod") and Path(name).is_file():  # a module file of its own (e.g. the AUV's plants)
+        return [(Path(name).stem, [str(Path(name).resolve())])]
     hits = [WATERS / f"{name}.wmod"] if "/" in name else sorted(WATERS.glob(f"*/{name}.wmod"))
     hits = [h for h in hits if h.is_file()]
     if len(hits) != 1:
@@ -60,7 +62,7 @@ def resolve(name: str) -> list[tuple[str, list[str]]]:
 
 
 def timed(cmd: list[str], env: dict, timeout: float, cwd: str | None = None) -> tuple[float, float, int, str]:
-    """(wall seconds, CPU seconds, peak RSS in KiB, stdout) of one child process (``os.wait4``: its own rusage)."""
+    """(wall seconds, user CPU seconds, peak RSS in KiB, stdout) of one child process (``os.wait4``: its own rusage)."""
     with tempfile.TemporaryFile("w+") as out:
         t0 = time.perf_counter()
         p = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=out, stderr=subprocess.DEVNULL, text=True)
@@ -77,7 +79,7 @@ def timed(cmd: list[str], env: dict, timeout: float, cwd: str | None = None) -> 
         sec = time.perf_counter() - t0
         p.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0)
-        return sec, usage.ru_utime + usage.ru_stime, usage.ru_maxrss, out.read()
+        return sec, usage.ru_utime, usage.ru_maxrss, out.read()
 
 
 def verifier_run(checkout: str, args: list[str], timeout: float):
@@ -119,9 +121,9 @@ def main() -> int:
     runs = 1 if args.counts_only else args.runs
     bad = 0
     peer = args.waters_classpath is not None
-    print("| model | states | transitions | verdict | A s (cpu) | B s (cpu) | A/B | B forward s | A MiB | B MiB |"
-          + (" Waters s (cpu) | Waters/B |" if peer else ""))
-    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|" if peer else ""))
+    print("| model | states | transitions | verdict | A s (user) | B s (user) | A/B | B forward s | A MiB | B MiB |"
+          + (" Waters s (user) | Waters MiB | Waters/B wall | Waters/B user |" if peer else ""))
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|---:|---:|" if peer else ""))
     for label, vargs in todo:
         side = {"a": [], "b": [], "w": []}  # (wall, cpu, rss[, forward])
         docs: dict[str, set] = {"a": set(), "b": set()}
@@ -145,10 +147,10 @@ def main() -> int:
                f"| {a:.2f} ({ac:.2f}) | {b:.2f} ({bc:.2f}) | {a / b:.2f}x | {fwd:.2f} | {peak['a']} | {peak['b']} |")
         if peer and side["w"]:
             w, wc = med["w"]
-            row += f" {w:.2f} ({wc:.2f}) | {w / b:.1f}x |"
+            row += f" {w:.2f} ({wc:.2f}) | {peak['w']} | {w / b:.1f}x | {wc / bc:.1f}x |"
             print(f"  waters {label}: {side['w'][-1][3]}", file=sys.stderr)
         elif peer:
-            row += " - | - |"
+            row += " - | - | - | - |"
         print(row, flush=True)
     if bad:
         print(f"{bad} model(s) differ", file=sys.stderr)

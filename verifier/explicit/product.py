@@ -216,6 +216,11 @@ class ProductStateNames(Sequence):
     def __len__(self) -> int:
         return self._local.shape[0]
 
+    @property
+    def rows(self) -> np.ndarray:
+        """The local rows the names are made of (shared, not a copy: do not modify)."""
+        return self._local
+
     def __getitem__(self, i):
         if isinstance(i, slice):
             return [self[j] for j in range(*i.indices(len(self)))]

@@ -43,7 +43,7 @@ from ..errors import LimitReached
 from ..model.automaton import Automaton, ComponentKind
 from .controllability import uncontrollable_monitors
 from .explore import ReverseGraph, StateSpace, backward, explore
-from .product import SyncProduct
+from .product import ProductStateNames, SyncProduct
 from ..resources import NO_LIMITS, Limits, Progress
 
 __all__ = ["SynthesisResult", "supcon", "forward_closure"]
@@ -212,5 +212,7 @@ def supcon(
         return SynthesisResult(None, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0, k_complete=k_complete)
     keep = forward_closure(space, ~bad)
     sup = space.to_automaton(name=name, kind=ComponentKind.SUPERVISOR, keep=keep)
+    # the supervisor's state names are made of the same rows: one array for both (the AUV's supC: 22 MiB)
+    local = sup.states.rows if isinstance(sup.states, ProductStateNames) else np.asarray(space.local)[np.flatnonzero(keep)]
     return SynthesisResult(sup, n, space.n_transitions, controllable, nonblocking, rounds, time.monotonic() - t0,
-                           k_complete=k_complete, local=np.asarray(space.local)[np.flatnonzero(keep)])
+                           k_complete=k_complete, local=local)
