@@ -112,3 +112,21 @@ def test_restricted_to_events_as_numpy(monkeypatch):
     fast = ReverseGraph(space, evs)
     assert fast.kernel is reverse_kernel
     assert np.array_equal(ref.indptr, fast.indptr) and np.array_equal(ref.preds, fast.preds)
+
+
+@pytest.mark.parametrize("name", ["philo/dining_philosophers_06", "simple/cell_block", "bmw/vtueren"])
+def test_waters_models_as_numpy(name, monkeypatch):
+    from pathlib import Path
+
+    from verifier.formats.io import load_model
+
+    comps = load_model(Path(__file__).resolve().parents[2] / "models" / "waters" / f"{name}.wmod").components
+    monkeypatch.setenv("VERIFIER_KERNEL", "numpy")
+    ref = check_nonblocking(comps)
+    monkeypatch.setenv("VERIFIER_KERNEL", "numba")
+    fast = check_nonblocking(comps)
+    assert (ref.verdict, ref.states, ref.transitions) == (fast.verdict, fast.states, fast.transitions)
+    assert ref.details.get("blocking_states") == fast.details.get("blocking_states")
+    assert (ref.counterexample is None) == (fast.counterexample is None)
+    if ref.counterexample is not None:
+        assert ref.counterexample.trace == fast.counterexample.trace
