@@ -94,7 +94,8 @@ def test_a_plain_nonblocking_check_loads_no_sat_mission_or_report_writers(tmp_pa
     assert "verifier.explicit.nonblocking" in loaded  # (the check did run)
     assert not {"pysat", "scipy", "networkx"} & _tops(loaded)
     heavy = {m for m in loaded if m.startswith(("verifier.sat", "verifier.mission", "verifier.checks.mission",
-                                                 "verifier.report.html", "verifier.report.junit"))}
+                                                 "verifier.report.html", "verifier.report.junit",
+                                                 "verifier.explicit.synthesis", "verifier.explicit.modular"))}
     assert not heavy, heavy
 
 

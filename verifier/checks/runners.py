@@ -22,10 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..explicit.controllability import check_controllability
-from ..explicit.language import check_equivalence
-from ..explicit.modular import check_nonconflict, local_modular_synthesis
 from ..explicit.nonblocking import check_nonblocking
-from ..explicit.synthesis import supcon
 from ..formats.properties import CheckSpec
 from ..model.model import Model
 from ..model.predicate import bind
@@ -274,6 +271,8 @@ def _local_failure(loc, limits) -> tuple[Result, tuple]:
 
 
 def _run_local_modular(spec, model, ctx):
+    from ..explicit.modular import check_nonconflict, local_modular_synthesis  # (a plain check does not load synthesis)
+
     t0 = time.monotonic()
     plants, specs = _plants_specs(spec, model)
     limits = limits_of(spec, ctx)
@@ -313,6 +312,10 @@ def _run_local_modular(spec, model, ctx):
 
 
 def _run_supervisor_equivalence(spec, model, ctx):
+    from ..explicit.language import check_equivalence
+    from ..explicit.modular import local_modular_synthesis
+    from ..explicit.synthesis import supcon
+
     t0 = time.monotonic()
     plants, specs = _plants_specs(spec, model)
     limits = limits_of(spec, ctx)
