@@ -677,7 +677,9 @@ class ReverseGraph:
     packed edges directly, and they are sorted in place (``consume=True``
     hands the array over: the space keeps no edges afterwards), so building
     the lists needs 4 bytes an edge beyond them.  Each list is sorted and may
-    repeat a predecessor reached by two events.  ``events`` restricts the
+    repeat a predecessor reached by two events.  Where :func:`reverse_kernels`
+    gives the compiled kernels (numba), the same lists come from a counting
+    sort in linear time and :func:`backward` runs its layers compiled.  ``events`` restricts the
     graph to the edges labelled with those global event indices.
     """
 
