@@ -50,13 +50,16 @@ def csr_from_packed(packed, n):  # pragma: no cover - compiled
         indptr[(packed[e] >> 32) + 1] += 1
     for v in range(n):
         indptr[v + 1] += indptr[v]
-    pos = indptr[:n].copy()
+    # scatter with indptr[d + 1] as the cursor of row d (it starts at row d's start, indptr[d], and ends at
+    # its end): no cursor array (8 bytes a state: 200 MiB on agv)
+    for v in range(n, 0, -1):
+        indptr[v] = indptr[v - 1]
     preds = np.empty(m, dtype=np.int32)
     for e in range(m):
         x = packed[e]
         d = x >> 32
-        preds[pos[d]] = np.int32(x & 0xFFFFFFFF)
-        pos[d] += 1
+        preds[indptr[d + 1]] = np.int32(x & 0xFFFFFFFF)
+        indptr[d + 1] += 1
     for v in range(n):
         a = indptr[v]
         b = indptr[v + 1]
