@@ -798,7 +798,8 @@ class ReverseGraph:
     def __init__(self, space: "StateSpace", events: Sequence[int] | None = None, *, consume: bool = False):
         n = space.n_states
         self.n_states = n
-        if consume and events is None and space.kernel is not None and space._reverse_chunks is not None:
+        if (consume and events is None and getattr(space, "kernel", None) is not None
+                and getattr(space, "_reverse_chunks", None) is not None):
             # the compiled path: a counting sort by target over the recorded chunks, each released once
             # placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the lists then
             # keep the recording order, not sorted
