@@ -160,6 +160,13 @@ class EnergySimulator:
         self.follows = {m.name: m.follows_plan for m in base.policy.modes}
         self._sims: dict[tuple, Simulator] = {}
         self._decisions: dict[tuple, tuple] = {}
+        #: memo of :meth:`_moves` ((plan, manager and automata, whereabouts) -> the battery-free successors),
+        #: of :meth:`_thresholds` ((plan, whereabouts) -> monitor levels) and of the replanner's groups
+        self._moves_memo: dict[tuple, tuple] = {}
+        self._thresholds_memo: dict[tuple, tuple] = {}
+        self._groups_memo: dict[tuple, tuple] = {}
+        self._switch_memo: dict[tuple, bool] = {}
+        self._enabling_memo: tuple | None = None
         self.initial_order = tuple(order)
         self._sims[self.initial_order] = base
         if tuple(base.tasks) != tuple(plan_tasks(mission, self.initial_order)):
@@ -252,17 +259,32 @@ class EnergySimulator:
         """The counter's lower bound is below ``need`` (``a r < need``)."""
         return x.low < math.ceil(need / self.r - _EPS)
 
+    def _thresholds(self, order: tuple, where: tuple) -> tuple[int, int]:
+        """The monitor's two levels at ``where`` in plan ``order``: ``wrn_btr`` is forced below the first (the way
+        home + reserve + the largest leg + one level), ``ctr_btr`` allowed below the second (home + reserve).
+
+        A level ``L`` for an energy ``need`` is ``ceil(need / r)``: the lower bound ``a`` is below ``need`` (``a r <
+        need``) exactly when ``a < L``.  Memoised per ``(order, where)``.
+        """
+        key = (order, where)
+        hit = self._thresholds_memo.get(key)
+        if hit is None:
+            sim = self.sim(order)
+            c = self.consumption
+            home = self.home_energy(where, sim.tasks) * (1 + self.tol)
+            biggest = max((self._travel(t.start, t.end, t.payload) * (1 + self.tol) for t in sim.tasks), default=0.0)
+            hit = self._thresholds_memo[key] = (int(math.ceil((home + c.reserve + biggest + self.r) / self.r - _EPS)),
+                                                int(math.ceil((home + c.reserve) / self.r - _EPS)))
+        return hit
+
     def _monitor(self, x: BatteryState):
         """``(wrn_btr forced, ctr_btr allowed)`` at ``x`` (the battery monitor)."""
         sim = self.sim(x.order)
-        c = self.consumption
-        home = self.home_energy(x.where, sim.tasks) * (1 + self.tol)
-        biggest = max((self._travel(t.start, t.end, t.payload) * (1 + self.tol) for t in sim.tasks), default=0.0)
+        warn, critical = self._thresholds(x.order, x.where)
         i = sim.names.index("G_btr")
         nominal = sim.automata[i].states[x.sim.q[i]] == "N"
-        forced = nominal and sim.plant_enabled(x.sim.q, "wrn_btr") and self._level_below(
-            x, home + c.reserve + biggest + self.r)
-        return forced, self._level_below(x, home + c.reserve)
+        forced = nominal and sim.plant_enabled(x.sim.q, "wrn_btr") and x.low < warn
+        return forced, x.low < critical
 
     # -- states and steps ------------------------------------------------------------------------
 
@@ -339,19 +361,148 @@ class EnergySimulator:
         return st
 
     def successors(self, x: BatteryState, allowed: frozenset | None = None, *, same_plan: bool = False):
-        """Every ``(event, state)`` of the checked semantics (``allowed``: uncontrollable events admitted)."""
+        """Every ``(event, state)`` of the checked semantics (``allowed``: uncontrollable events admitted).
+
+        The same successors as :meth:`possible` and :meth:`after` give event by
+        event (a test holds the two equal), computed in two parts: what does
+        not depend on the battery counter (:meth:`_moves`: the events the
+        plants, supervisors and the manager allow, the automata's and the
+        manager's next state, the energy drop, the whereabouts, the phase
+        ended), memoised per plan, simulator state and whereabouts; then, per
+        state, the monitor's filter, the counter's arithmetic and the
+        replanner's groups of gauge readings (memoised per plan, phase and
+        readings).
+        """
         if x.dead or x.sim.goal is not None:
             return []
-        sim = self.sim(x.order)
+        moves, gauge = self._moves(x.order, x.sim, x.where)
+        forced = critical = False
+        if self.monitor:
+            warn, crit = self._thresholds(x.order, x.where)
+            forced, critical = gauge and x.low < warn, x.low < crit
         out = []
-        for e in sim.controllable + sim.uncontrollable:
-            if not sim.kind[e] and allowed is not None and e not in allowed:
+        for e, ctrl, tag, st, dmin, dmax, where, phase in moves:
+            if not ctrl and allowed is not None and e not in allowed:
                 continue
-            if not sim.kind[e] and sim.plant_enabled(x.sim.q, e) and not sim.enabled(x.sim.q, e):
-                raise ModelError(f"supervisor {', '.join(sim.disablers(x.sim.q, e))} disables uncontrollable '{e}'")
-            if self.possible(x, e) is None:
-                out.extend((e, y) for y in self.after(x, e) if not same_plan or y.order == x.order)
+            if tag is not None and tag[1]:  # a supervisor disables an uncontrollable event
+                raise tag[0]
+            if self.monitor and ((forced and e != "wrn_btr") or (e == "ctr_btr" and not critical)):
+                continue
+            if tag is not None:  # the step fails
+                raise tag[0]
+            a, b = x.low - dmax, x.high - dmin
+            if a < 0:
+                out.append((e, BatteryState(st, x.order, where, DEAD, DEAD)))
+            if b < 0:
+                continue
+            a = max(a, 0)
+            if phase is None:
+                out.append((e, BatteryState(st, x.order, where, a, b)))
+                continue
+            groups = self._groups(x.order, phase, a, b)
+            for order, _g1, _g2 in groups:
+                self._check_switch(st, x.order, order)
+            out.extend((e, BatteryState(st, order, where, g1, g2)) for order, g1, g2 in groups
+                       if not same_plan or order == x.order)
         return out
+
+    def _moves(self, order: tuple, st: SimState, where: tuple) -> tuple:
+        """``(moves, gauge)``: the battery-free part of the successors of a live state (memoised).
+
+        ``moves``: per event, in the simulator's order (controllable first),
+        that :meth:`possible` admits but for the battery monitor,
+        ``(event, controllable, error, next SimState, least drop, greatest
+        drop, next whereabouts, phase ended where the replanner is asked or
+        None)``; ``error`` is ``(exception, before the monitor)``, what
+        :meth:`successors` raises when it reaches that event (an uncontrollable
+        event a supervisor disables: whatever the monitor says; a step that
+        fails: if the monitor admits the event), else None.  ``gauge``: ``wrn_btr`` may be forced here
+        (``G_btr`` nominal and ``wrn_btr`` possible in the plants).
+        """
+        key = (order, st, where)
+        hit = self._moves_memo.get(key)
+        if hit is not None:
+            return hit
+        sim = self.sim(order)
+        x = BatteryState(st, order, where, 0, 0)  # the battery is not read below
+        q = st.q
+        events, tables, n_plants = self._enabling()
+        on = plant_on = -1
+        for i, row in enumerate(tables):
+            on &= row[q[i]]
+            if i + 1 == n_plants:
+                plant_on = on
+        moves = []
+        for e, ctrl, bit in events:
+            if ctrl:
+                if not on & bit or sim.level(st, e) is not Level.SELECT:
+                    continue
+            elif not plant_on & bit:
+                continue
+            elif not on & bit:
+                err = ModelError(f"supervisor {', '.join(sim.disablers(q, e))} disables uncontrollable '{e}'")
+                moves.append((e, ctrl, (err, True), None, 0, 0, None, None))
+                continue
+            try:
+                energy, nw, phase = self.charge(x, e)
+                ns = sim.step(st, e)
+            except ModelError as exc:
+                moves.append((e, ctrl, (exc, False), None, 0, 0, None, None))
+                continue
+            dmin, dmax = self.drop(energy) if energy > 0 else (0, 0)
+            asked = phase if self.replanning and phase is not None and ns.goal is None and self.follows[ns.mode] \
+                else None
+            moves.append((e, ctrl, None, ns, dmin, dmax, nw, asked))
+        gauge = False
+        if self.monitor:
+            i = sim.names.index("G_btr")
+            gauge = sim.automata[i].states[q[i]] == "N" and sim.plant_enabled(q, "wrn_btr")
+        hit = self._moves_memo[key] = (tuple(moves), gauge)
+        return hit
+
+    def _enabling(self) -> tuple:
+        """``(events, tables, n_plants)``: per event of the simulator, in its order, ``(name, controllable,
+        bit)``; per automaton (plants first, as the simulator orders them) and state the bits of the events it
+        does not forbid there (those it defines, and every event outside its alphabet), from
+        :meth:`Automaton.step` (built once: every plan's simulator has the base one's automata)."""
+        if self._enabling_memo is None:
+            base = self.base
+            order = base.controllable + base.uncontrollable
+            bit = {e: 1 << k for k, e in enumerate(order)}
+            full = (1 << len(order)) - 1
+            tables = []
+            for a in base.automata:
+                alphabet = [e.name for e in a.events if e.name in bit]
+                outside = full & ~sum(bit[e] for e in alphabet)
+                tables.append(tuple(outside | sum(bit[e] for e in alphabet if a.step(s, e) is not None)
+                                    for s in range(len(a.states))))
+            self._enabling_memo = (tuple((e, base.kind[e], bit[e]) for e in order), tuple(tables), base.n_plants)
+        return self._enabling_memo
+
+    def _groups(self, order: tuple, phase: int, a: int, b: int) -> tuple:
+        """The replanner's answers for the gauge readings ``a..min(b, top)``: ``(plan, low, high)`` per run of
+        consecutive readings with the same answer, the battery tightened to the cells read (memoised)."""
+        key = (order, phase, a, b)
+        hit = self._groups_memo.get(key)
+        if hit is None:
+            groups: list[list] = []
+            for g in range(a, min(b, self.top) + 1):
+                new = self.decision(order, phase, g)
+                if groups and groups[-1][0] == new:
+                    groups[-1][2] = g
+                else:
+                    groups.append([new, g, g])
+            hit = self._groups_memo[key] = tuple((new, g1, min(b, g2 + 1)) for new, g1, g2 in groups)
+        return hit
+
+    def _check_switch(self, st: SimState, old: tuple, new: tuple) -> None:
+        """:meth:`_switch`'s refusal, memoised per plans and cursor (it reads nothing else)."""
+        if new == old:
+            return
+        key = (old, new, st.cursor)
+        if key not in self._switch_memo:
+            self._switch(st, old, new)
+            self._switch_memo[key] = True
 
     def search(self, start: BatteryState, goal, allowed: frozenset | None, *, same_plan: bool = False,
                max_states: int = 200_000):

@@ -155,17 +155,22 @@ def state_key(st) -> str:
     return json.dumps([st.mode, st.stage, st.cursor, st.saved_task, st.saved_cursor, st.goal], separators=(",", ":"))
 
 
-def state_of_key(q, text: str):
-    """The :class:`~verifier.mission.simulator.SimState` of automaton states ``q`` and :func:`state_key` ``text``."""
-    from .simulator import SimState
-
+def _manager_of(text: str) -> tuple:
+    """``(mode, stage, cursor, saved task, saved cursor, goal)`` of a :func:`state_key` ``text``."""
     try:
         mode, stage, cursor, saved_task, saved_cursor, goal = json.loads(text)
     except (ValueError, TypeError) as exc:
         raise CertificateError(f"manager state {text[:60]!r} is not one ({exc})") from None
     if not isinstance(mode, str) or not isinstance(stage, int) or not (goal is None or isinstance(goal, str)):
         raise CertificateError(f"manager state {text[:60]!r} is not one")
-    return SimState(tuple(q), mode, stage, _tuple(cursor), saved_task, _tuple(saved_cursor), goal)
+    return mode, stage, _tuple(cursor), saved_task, _tuple(saved_cursor), goal
+
+
+def state_of_key(q, text: str):
+    """The :class:`~verifier.mission.simulator.SimState` of automaton states ``q`` and :func:`state_key` ``text``."""
+    from .simulator import SimState
+
+    return SimState(tuple(q), *_manager_of(text))
 
 
 def _where_text(w: tuple) -> str:
@@ -530,30 +535,40 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
     maps = []
     for c, a in enumerate(base.automata):
         try:
-            maps.append([a.state_index(n) for n in values[c]])
+            maps.append(np.array([a.state_index(n) for n in values[c]], dtype=np.int64))
         except KeyError as exc:
             checks.append(Check("states", False, f"'{a.name}' has no state {exc}"))
             return done(False, "a row names an unknown state")
-    keys, orders, wheres = values[len(names)], [_order_of(t) for t in values[len(names) + 1]], \
-        [_where_of(t) for t in values[len(names) + 2]]
+    n_a = len(names)
+    keys = [_manager_of(t) for t in values[n_a]]
+    orders, wheres = [_order_of(t) for t in values[n_a + 1]], [_where_of(t) for t in values[n_a + 2]]
     raw = decode_array(sec.get("rows"), (count, len(comps)), "rows")
     for c in range(nv):
         if raw[:, c].min() < 0 or raw[:, c].max() >= len(values[c]):
             checks.append(Check("states", False, f"a row's entry for '{comps[c]}' is out of range"))
             return done(False, "a row is malformed")
+    low, high = raw[:, -2].astype(np.int64), raw[:, -1].astype(np.int64)
+    bad = np.flatnonzero(((low == DEAD) != (high == DEAD)) | (low < DEAD) | ((low != DEAD) & (high < low)))
+    if bad.size:
+        i = int(bad[0])
+        checks.append(Check("states", False, f"row {i}: the battery [{int(low[i])}, {int(high[i])}] is not a counter"))
+        return done(False, "a row is malformed")
     from .energy_replay import BatteryState
+    from .simulator import SimState
 
+    # the rows without their battery, one simulator state each (built once per distinct part)
+    part = np.concatenate([np.stack([maps[c][raw[:, c]] for c in range(n_a)], axis=1), raw[:, n_a:n_a + 3]], axis=1)
+    uniq, inverse = np.unique(part, axis=0, return_inverse=True)
+    cores = []
+    for u in uniq.tolist():
+        m = keys[u[n_a]]
+        cores.append((SimState(tuple(u[:n_a]), *m), orders[u[n_a + 1]], wheres[u[n_a + 2]]))
     listed: dict = {}
-    rows = raw.tolist()
-    n_a = len(names)
-    for i, row in enumerate(rows):
-        on_time(oc.deadline)
-        q = tuple(maps[c][row[c]] for c in range(n_a))
-        low, high = int(row[-2]), int(row[-1])
-        if (low == DEAD) != (high == DEAD) or low < DEAD or (low != DEAD and high < low):
-            checks.append(Check("states", False, f"row {i}: the battery [{low}, {high}] is not a counter"))
-            return done(False, "a row is malformed")
-        x = BatteryState(state_of_key(q, keys[row[n_a]]), orders[row[n_a + 1]], wheres[row[n_a + 2]], low, high)
+    for i, (c, lo, hi) in enumerate(zip(inverse.reshape(-1).tolist(), low.tolist(), high.tolist())):
+        if i % 4096 == 0:
+            on_time(oc.deadline)
+        core = cores[c]
+        x = BatteryState(core[0], core[1], core[2], lo, hi)
         if x in listed:
             checks.append(Check("states", False, f"row {i}: a state is listed twice"))
             return done(False, "the states are malformed")
