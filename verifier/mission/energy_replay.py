@@ -87,12 +87,14 @@ __all__ = ["EnergySimulator", "BatteryState", "plan_label", "where_label", "DEAD
 DEAD = -1
 #: Float comparisons (as :mod:`verifier.mission.energy` documents them).
 _EPS = 1e-9
+#: Most entries of the memo of the battery-free successors (:meth:`EnergySimulator._moves`) before it is emptied.
+MOVES_MEMO = 1 << 14
 #: The whereabouts: ("launch",), ("on", t), ("end", t), ("home",).
 LAUNCH = ("launch",)
 HOME = ("home",)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class BatteryState:
     """One state of the replayed system: the simulator's state, the plan, whereabouts and battery counter."""
 
@@ -420,9 +422,12 @@ class EnergySimulator:
         (``G_btr`` nominal and ``wrn_btr`` possible in the plants).
         """
         key = (order, st, where)
-        hit = self._moves_memo.get(key)
+        memo = self._moves_memo
+        hit = memo.get(key)
         if hit is not None:
             return hit
+        if len(memo) >= MOVES_MEMO:  # bounded: a checker that visits the states part by part needs one entry
+            memo.clear()
         sim = self.sim(order)
         x = BatteryState(st, order, where, 0, 0)  # the battery is not read below
         q = st.q
@@ -457,7 +462,7 @@ class EnergySimulator:
         if self.monitor:
             i = sim.names.index("G_btr")
             gauge = sim.automata[i].states[q[i]] == "N" and sim.plant_enabled(q, "wrn_btr")
-        hit = self._moves_memo[key] = (tuple(moves), gauge)
+        hit = memo[key] = (tuple(moves), gauge)
         return hit
 
     def _enabling(self) -> tuple:

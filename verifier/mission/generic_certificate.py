@@ -97,8 +97,9 @@ def encode_array(a: np.ndarray) -> str:
     return base64.b64encode(zlib.compress(np.ascontiguousarray(a, dtype="<i4").tobytes(), 6)).decode("ascii")
 
 
-def decode_array(text, shape: tuple[int, ...], what: str) -> np.ndarray:
-    """The int32 array of :func:`encode_array`; CertificateError if it is not one of ``shape``."""
+def decode_array(text, shape: tuple[int, ...], what: str, *, wide: bool = True) -> np.ndarray:
+    """The int32 array of :func:`encode_array` (as int64; ``wide`` False: a read-only int32 view of the bytes, half
+    the memory); CertificateError if it is not one of ``shape``."""
     if not isinstance(text, str):
         raise CertificateError(f"'states.{what}' must be a base64 string")
     want = int(np.prod(shape)) * 4
@@ -109,7 +110,8 @@ def decode_array(text, shape: tuple[int, ...], what: str) -> np.ndarray:
         raise CertificateError(f"'states.{what}': not zlib-compressed base64 ({exc})") from None
     if len(raw) != want or d.unconsumed_tail:
         raise CertificateError(f"'states.{what}': {len(raw):,} bytes, expected {want:,} (shape {shape})")
-    return np.frombuffer(raw, dtype="<i4").astype(np.int64).reshape(shape)
+    a = np.frombuffer(raw, dtype="<i4").reshape(shape)
+    return a.astype(np.int64) if wide else a
 
 
 def file_entry(path) -> dict:

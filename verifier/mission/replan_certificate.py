@@ -439,6 +439,27 @@ def live_functions(g, xs, keep, sel, goal, allowed, ctrl, *, with_order=False):
 
 
 
+def _parts(cols: np.ndarray, sizes: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """``(first, part)``: the rows of ``cols`` grouped by equal entries -- per group its first row, per row its group.
+
+    The columns are folded into one integer key (mixed radix, ``sizes`` the
+    columns' ranges), renumbered densely before it could overflow: a few 1-D
+    arrays instead of the sort of the whole table ``np.unique(axis=0)`` makes.
+    """
+    key = np.zeros(cols.shape[0], dtype=np.int64)
+    top = 1
+    for c, size in enumerate(sizes):
+        size = max(int(size), 1)
+        if top * size >= 1 << 62:
+            _, key = np.unique(key, return_inverse=True)
+            key = key.reshape(-1).astype(np.int64)
+            top = int(key.max()) + 1
+        key = key * size + cols[:, c]
+        top *= size
+    _, first, part = np.unique(key, return_index=True, return_inverse=True)
+    return first, part.reshape(-1)
+
+
 def _number(bat: dict, key: str, path) -> float:
     v = bat.get(key)
     if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -542,7 +563,7 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
     n_a = len(names)
     keys = [_manager_of(t) for t in values[n_a]]
     orders, wheres = [_order_of(t) for t in values[n_a + 1]], [_where_of(t) for t in values[n_a + 2]]
-    raw = decode_array(sec.get("rows"), (count, len(comps)), "rows")
+    raw = decode_array(sec.get("rows"), (count, len(comps)), "rows", wide=False)
     for c in range(nv):
         if raw[:, c].min() < 0 or raw[:, c].max() >= len(values[c]):
             checks.append(Check("states", False, f"a row's entry for '{comps[c]}' is out of range"))
@@ -556,15 +577,15 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
     from .energy_replay import BatteryState
     from .simulator import SimState
 
-    # the rows without their battery, one simulator state each (built once per distinct part)
-    part = np.concatenate([np.stack([maps[c][raw[:, c]] for c in range(n_a)], axis=1), raw[:, n_a:n_a + 3]], axis=1)
-    uniq, inverse = np.unique(part, axis=0, return_inverse=True)
+    # the rows without their battery: one simulator state per distinct part (built once, from its first row)
+    firsts, core_of = _parts(raw[:, :nv], [len(v) for v in values])
     cores = []
-    for u in uniq.tolist():
-        m = keys[u[n_a]]
-        cores.append((SimState(tuple(u[:n_a]), *m), orders[u[n_a + 1]], wheres[u[n_a + 2]]))
+    for r in firsts.tolist():
+        row = raw[r].tolist()
+        q = tuple(int(maps[c][row[c]]) for c in range(n_a))
+        cores.append((SimState(q, *keys[row[n_a]]), orders[row[n_a + 1]], wheres[row[n_a + 2]]))
     listed: dict = {}
-    for i, (c, lo, hi) in enumerate(zip(inverse.reshape(-1).tolist(), low.tolist(), high.tolist())):
+    for i, (c, lo, hi) in enumerate(zip(core_of.tolist(), low.tolist(), high.tolist())):
         if i % 4096 == 0:
             on_time(oc.deadline)
         core = cores[c]
@@ -592,53 +613,62 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
             return repr(x)[:200]
         return ", ".join(f"{k}={v}" for k, v in f.items())
 
-    # -- consecution (and the edges the ranks need)
-    succ: list = []
+    # -- consecution (and the edges the ranks need: per row, its successors as (event, row))
+    keep_edges = kind == "replan-feasible" or kind in LIVE_KINDS
+    succ: list = [None] * n if keep_edges else []
     n_edges = 0
-    for i, x in enumerate(states):
-        if i % 256 == 0:
+    # the rows in the order of their battery-free part: the simulator's memo of the battery-free successors
+    # (EnergySimulator._moves) is then read back for every row of a part, whatever its size
+    for k, i in enumerate(np.argsort(core_of, kind="stable").tolist()):
+        if k % 1024 == 0:
             on_time(oc.deadline)
+        x = states[i]
         try:
             out = es.successors(x, closure)
         except (VerifierError, KeyError, ValueError, TypeError, IndexError, AttributeError) as exc:  # a malformed row
             checks.append(Check("consecution", False, f"the simulator cannot step the state ({text(x)}): {exc}"))
             return done(False, "the invariant is not inductive")
+        ids = []
         for e, y in out:
-            if y not in listed:
+            j = listed.get(y)
+            if j is None:
                 checks.append(Check("consecution", False, f"the successor by '{e}' of the state ({text(x)}) is not "
                                     f"in the invariant: ({text(y)})"))
                 return done(False, "the invariant is not inductive")
+            ids.append((e, j))
         n_edges += len(out)
-        if kind == "replan-feasible" or kind in LIVE_KINDS:
-            succ.append(out)
+        if keep_edges:
+            succ[i] = ids
     checks.append(Check("consecution", True, f"{n_edges:,} transitions stay in the invariant"))
-    # -- the property
+    # -- the property (what reads no battery is evaluated once per battery-free part)
+    part_states = [states[i] for i in firsts.tolist()]
     if kind == "energy-safe":
-        ok, msg = _energy(es, states, text)
+        ok, msg = _energy(es, states, part_states, core_of, low, low == DEAD, text)
     elif kind == "mission-invariant":
         pred = prop.get("predicate")
         if not isinstance(pred, str):
             raise CertificateError(f"{path}: a mission-invariant certificate needs a predicate")
         try:
-            bad = [x for x in states if not es.sim(x.order).holds(pred, x.sim.q, es.sim(x.order).manager_variables(x.sim))]
+            holds = np.array([_holds(es, pred, x) for x in part_states], dtype=bool)[core_of]
         except VerifierError as exc:
             raise CertificateError(f"{path}: predicate: {exc}") from None
-        ok = not bad
+        bad = np.flatnonzero(~holds)
+        ok = not bad.size
         msg = "the predicate holds in every state" if ok else \
-            f"the predicate is false in {len(bad):,} state(s), e.g. ({text(bad[0])})"
+            f"the predicate is false in {bad.size:,} state(s), e.g. ({text(states[int(bad[0])])})"
     elif kind == "no-stall":
-        ok, msg = _no_stall(es, states, waits, text)
+        ok, msg = _no_stall(es, states, part_states, core_of, waits, text)
     elif kind in LIVE_KINDS:
         pred = prop.get("predicate")
         if not isinstance(pred, str):
             raise CertificateError(f"{path}: a {kind} certificate needs its goal as the predicate")
         try:
-            goal = [_holds(es, pred, x) for x in states]
+            goal = np.array([_holds(es, pred, x) for x in part_states], dtype=bool)[core_of].tolist()
         except VerifierError as exc:
             raise CertificateError(f"{path}: goal: {exc}") from None
-        ok, msg = _live(es, kind, sec, states, listed, succ, goal, live_allowed, text)
+        ok, msg = _live(es, kind, sec, states, succ, goal, live_allowed, text)
     else:
-        ok, msg = _feasible(es, sec, states, listed, succ, joint, text)
+        ok, msg = _feasible(es, sec, states, succ, joint, text)
     checks.append(Check("property", ok, msg))
     return done(ok, "every obligation holds" if ok else "the invariant does not imply the property")
 
@@ -683,13 +713,16 @@ def _holds(es, text: str, x) -> bool:
     return v.holds(text, x.sim.q, v.manager_variables(x.sim))
 
 
-def _no_stall(es, states, waits, text) -> tuple[bool, str]:
-    """In no live state in the plan mode is the plan's next controllable event disabled (but by a waited-for one)."""
+def _no_stall(es, states, part_states, core_of, waits, text) -> tuple[bool, str]:
+    """In no live state in the plan mode is the plan's next controllable event disabled (but by a waited-for one).
+
+    The stall reads no battery but its exhaustion: it is found per battery-free part, then on its live rows.
+    """
     import fnmatch
 
-    bad = []
-    for x in states:
-        if x.dead or x.sim.goal is not None or not es.follows[x.sim.mode]:
+    stalls = {}
+    for c, x in enumerate(part_states):
+        if x.sim.goal is not None or not es.follows[x.sim.mode]:
             continue
         v = es.sim(x.order)
         r = v.ref(x.sim.cursor)
@@ -697,71 +730,83 @@ def _no_stall(es, states, waits, text) -> tuple[bool, str]:
             continue
         dis = [a for a in v.disablers(x.sim.q, r[0]) if not any(fnmatch.fnmatchcase(a, p) for p in waits)]
         if dis:
-            bad.append((x, r[0], dis))
+            stalls[c] = (r[0], dis)
+    bad = [i for i, c in enumerate(core_of.tolist()) if c in stalls and not states[i].dead]
     if bad:
-        x, e, dis = bad[0]
+        x = states[bad[0]]
+        e, dis = stalls[int(core_of[bad[0]])]
         return False, f"{len(bad):,} state(s) of the invariant stall, e.g. '{e}' disabled by {', '.join(dis)} in ({text(x)})"
     return True, "no state of the invariant stalls (the plan's next controllable event is enabled in every one)"
 
 
-def _live(es, kind, sec, states, listed, succ, goal, allowed, text) -> tuple[bool, str]:
-    """Ranks down to the goal along allowed edges; for nominal-completion an order that falls along manager edges."""
+def _live(es, kind, sec, states, succ, goal, allowed, text) -> tuple[bool, str]:
+    """Ranks down to the goal along allowed edges; for nominal-completion an order that falls along manager edges.
+
+    ``succ``: per row, its successors as ``(event, row)``.
+    """
     n = len(states)
     rank = decode_array(sec.get("rank"), (n,), "rank").tolist()
     kind_of = es.base.kind
-    for i, x in enumerate(states):
+    for i in range(n):
         r = rank[i]
         if r < 0:
-            return False, f"a state has no rank: no way to a goal is shown from ({text(x)})"
+            return False, f"a state has no rank: no way to a goal is shown from ({text(states[i])})"
         if r == 0:
             if not goal[i]:
-                return False, f"a state of rank 0 is not a goal ({text(x)})"
+                return False, f"a state of rank 0 is not a goal ({text(states[i])})"
             continue
-        if not any((kind_of[e] or e in allowed) and rank[listed[y]] < r for e, y in succ[i]):
-            return False, f"no allowed successor has a smaller rank than ({text(x)})"
+        if not any((kind_of[e] or e in allowed) and rank[j] < r for e, j in succ[i]):
+            return False, f"no allowed successor has a smaller rank than ({text(states[i])})"
     msg = f"a goal is reachable from every state with allowed events (ranks up to {max(rank) if rank else 0})"
     if kind == "mission-nonblocking":
         return True, msg
     order = decode_array(sec.get("order"), (n,), "order").tolist()
-    for i, x in enumerate(states):
+    for i in range(n):
         if goal[i]:
             continue
         o = order[i]
         if o < 0:
-            return False, f"a state outside the goal has no order ({text(x)})"
-        for e, y in succ[i]:
-            j = listed[y]
+            return False, f"a state outside the goal has no order ({text(states[i])})"
+        for e, j in succ[i]:
             if goal[j] or not (kind_of[e] or e in allowed):
                 continue
             if order[j] > o:
-                return False, f"the order grows along '{e}' from ({text(x)})"
+                return False, f"the order grows along '{e}' from ({text(states[i])})"
             if kind_of[e] and order[j] >= o:
-                return False, (f"the order does not fall along the manager event '{e}' from ({text(x)}): a cycle "
-                               "with a manager event may exist")
+                return False, (f"the order does not fall along the manager event '{e}' from ({text(states[i])}): a "
+                               "cycle with a manager event may exist")
     return True, msg + "; no cycle outside the goal has a manager event (the order falls along every manager edge)"
 
 
-def _energy(es, states, text) -> tuple[bool, str]:
-    """No exhausted battery; before a goal, the lower bound covers the way home (upper figure) plus the reserve."""
+def _energy(es, states, part_states, core_of, low, dead, text) -> tuple[bool, str]:
+    """No exhausted battery; before a goal, the lower bound covers the way home (upper figure) plus the reserve.
+
+    The level needed is computed once per battery-free part (``ceil(need / r)``: ``a r < need`` exactly when ``a``
+    is below it), then compared with every row's lower bound.
+    """
     import math
 
-    bad = []
-    for x in states:
-        if x.dead:
-            bad.append((x, "the battery may be exhausted"))
-            continue
-        if x.sim.goal is not None:
-            continue
-        need = es.home_energy(x.where, es.sim(x.order).tasks) * (1 + es.tol) + es.consumption.reserve
-        if x.low < math.ceil(need / es.r - 1e-9):
-            bad.append((x, f"the battery may be as low as {x.low * es.r:g}, below the {need:.3f} needed"))
-    if bad:
-        return False, f"{len(bad):,} state(s) without the energy to return, e.g. ({text(bad[0][0])}): {bad[0][1]}"
+    need = np.zeros(len(part_states), dtype=np.float64)
+    level = np.full(len(part_states), np.iinfo(np.int64).min, dtype=np.int64)  # a goal needs nothing
+    for c, x in enumerate(part_states):
+        if x.sim.goal is None:
+            need[c] = es.home_energy(x.where, es.sim(x.order).tasks) * (1 + es.tol) + es.consumption.reserve
+            level[c] = math.ceil(need[c] / es.r - 1e-9)
+    short = ~dead & (low < level[core_of])
+    bad = np.flatnonzero(dead | short)
+    if bad.size:
+        i = int(bad[0])
+        why = "the battery may be exhausted" if dead[i] else \
+            f"the battery may be as low as {int(low[i]) * es.r:g}, below the {need[core_of[i]]:.3f} needed"
+        return False, f"{bad.size:,} state(s) without the energy to return, e.g. ({text(states[i])}): {why}"
     return True, "in every state the battery covers the way home and the reserve (no exhausted battery)"
 
 
-def _feasible(es, sec, states, listed, succ, joint, text) -> tuple[bool, str]:
-    """Every state entered by a change of plan has a rank; ranks fall along same-plan allowed edges to the plan's end."""
+def _feasible(es, sec, states, succ, joint, text) -> tuple[bool, str]:
+    """Every state entered by a change of plan has a rank; ranks fall along same-plan allowed edges to the plan's end.
+
+    ``succ``: per row, its successors as ``(event, row)``.
+    """
     rank = decode_array(sec.get("rank"), (len(states),), "rank").tolist()
     # the events the ranks may use: the manager's and the nominal ones, as the rebuilt simulator reads the
     # certificate's nominal globs (the audit binds those to the check); 'joint.allowed' must name the same
@@ -770,24 +815,23 @@ def _feasible(es, sec, states, listed, succ, joint, text) -> tuple[bool, str]:
     if not isinstance(named, list) or frozenset(named) != allowed:
         return False, f"'joint.allowed' {named!r} is not the nominal events {sorted(allowed)}"
     kind_of = es.base.kind
-    rk = [rank[listed[x]] for x in states]
     chosen = 0
     for i, x in enumerate(states):
-        for e, y in succ[i]:
-            if y.order != x.order:
+        for e, j in succ[i]:
+            if states[j].order != x.order:
                 chosen += 1
-                if rank[listed[y]] < 0:
+                if rank[j] < 0:
                     return False, f"the plan chosen by '{e}' from ({text(x)}) has no rank: no way to its end is shown"
     for i, x in enumerate(states):
-        r = rk[i]
+        r = rank[i]
         if r < 0:
             continue
         if r == 0:
             if x.sim.goal != "plan":
                 return False, f"a state of rank 0 does not end its plan ({text(x)})"
             continue
-        if not any((kind_of[e] or e in allowed) and y.order == x.order and 0 <= rank[listed[y]] < r
-                   for e, y in succ[i]):
+        if not any((kind_of[e] or e in allowed) and states[j].order == x.order and 0 <= rank[j] < r
+                   for e, j in succ[i]):
             return False, f"no allowed successor in the same plan has a smaller rank than ({text(x)})"
     return True, (f"every plan chosen ({chosen:,} choices) can be flown to its end with manager and nominal events "
-                  f"(ranks up to {max(rk) if rk else 0})")
+                  f"(ranks up to {max(rank) if rank else 0})")

@@ -101,7 +101,7 @@ class Confirmation:
         return self.ok
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class SimState:
     """One state of the simulated system.
 
