@@ -432,3 +432,64 @@ def test_a_cycle_with_a_battery_is_replayed_and_a_broken_one_refuted():
     assert not conf and "goal" in conf.message
     conf = sim.confirm(steps, {**claim, "allowed": ["in_h2o"], "restricted_from": 0}, initial=initial)
     assert not conf and "outside the environment assumption" in conf.message
+
+
+def _event_by_event(sim, x, allowed=None, same_plan=False):
+    """The successors as :meth:`possible` and :meth:`after` give them event by event (the memo-free definition)."""
+    if x.dead or x.sim.goal is not None:
+        return []
+    v = sim.sim(x.order)
+    out = []
+    for e in v.controllable + v.uncontrollable:
+        if not v.kind[e] and allowed is not None and e not in allowed:
+            continue
+        if sim.possible(x, e) is None:
+            out.extend((e, y) for y in sim.after(x, e) if not same_plan or y.order == x.order)
+    return out
+
+
+def _memo_agrees(sim, limit):
+    """Breadth-first over the first ``limit`` states: memoised successors equal the definition (every event, the
+    nominal ones, the same plan); the number of states and of changes of plan seen."""
+    nominal = sim.base.nominal
+    seen = {sim.initial()}
+    todo = [sim.initial()]
+    replans = 0
+    while todo and len(seen) < limit:
+        x = todo.pop(0)
+        got = sim.successors(x)
+        assert got == _event_by_event(sim, x)
+        assert sim.successors(x, nominal) == _event_by_event(sim, x, nominal)
+        assert sim.successors(x, same_plan=True) == _event_by_event(sim, x, same_plan=True)
+        for _e, y in got:
+            replans += y.order != x.order
+            if y not in seen:
+                seen.add(y)
+                todo.append(y)
+    return len(seen), replans
+
+
+@pytest.mark.parametrize("memo", [None, 7])
+def test_memoised_successors_equal_the_event_by_event_definition(monitored, monkeypatch, memo):
+    """EnergySimulator.successors (battery-free part memoised, event bit sets) equals possible + after on the first
+    400 states the simulator reaches with the monitor; with a memo of 7 entries too (emptied over and over)."""
+    from verifier.mission import energy_replay
+
+    if memo is not None:
+        monkeypatch.setattr(energy_replay, "MOVES_MEMO", memo)
+    setup, system, _g = monitored
+    n, _ = _memo_agrees(battery_simulator(setup, system, DEFAULT_NOMINAL), 400)
+    assert n >= 400
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("memo", [None, 7])
+def test_memoised_successors_equal_the_definition_across_replans(replanning, monkeypatch, memo):
+    """The same on 8 units without the monitor, breadth-first until past the replanner's changes of plan."""
+    from verifier.mission import energy_replay
+
+    if memo is not None:
+        monkeypatch.setattr(energy_replay, "MOVES_MEMO", memo)
+    setup, system, _g = replanning
+    n, replans = _memo_agrees(battery_simulator(setup, system, DEFAULT_NOMINAL), 6_000)
+    assert n >= 6_000 and replans > 0

@@ -518,3 +518,48 @@ assume = ["in_h2o", "out_h2o", "end_*", "dt_col", "ok_col", "wrn_btr"]
     assert items["proof stall"].status == "failed" and "via" in items["proof stall"].message, items["proof stall"]
     assert items["proof stall-nominal"].status == "failed"
     assert items["proof recoverable"].status == "failed" and "carries no proof" in items["proof recoverable"].message
+
+
+# ---------------------------------------------------------------- the checker's grouping of rows
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, derandomize=True, deadline=None)
+@given(st.lists(st.integers(1, 5), min_size=1, max_size=6).flatmap(
+    lambda sizes: st.tuples(st.just(sizes), st.lists(st.tuples(*[st.integers(0, s - 1) for s in sizes]),
+                                                     min_size=1, max_size=40))))
+def test_rows_are_grouped_by_their_entries(case):
+    """The checker's mixed-radix grouping of the rows (without their battery) puts equal rows together."""
+    sizes, rows = case
+    _same_groups(np.array(rows, dtype=np.int32).reshape(len(rows), len(sizes)), sizes)
+
+
+def _same_groups(a, sizes):
+    """Equal rows share a group, different ones do not, and every group names its first row."""
+    from verifier.mission.replan_certificate import _parts
+
+    first, part = _parts(a, sizes)
+    rows = [tuple(r) for r in a.tolist()]
+    firsts = {}
+    for i, r in enumerate(rows):
+        firsts.setdefault(r, i)
+    assert len(first) == len(firsts)
+    assert [first[part[i]] for i in range(len(rows))] == [firsts[r] for r in rows]
+
+
+def test_wide_rows_are_renumbered_before_the_key_overflows():
+    rng = np.random.default_rng(16)
+    sizes = [1 << 20] * 8  # a key of 160 bits
+    _same_groups(rng.integers(0, 3, size=(500, 8)).astype(np.int32) * (1 << 18), sizes)  # entries 0, 2^18, 2^19
+
+
+def test_a_state_listed_twice_is_rejected(small, tmp_path):
+    _out, path = small["energy-safe"]
+
+    def twice(doc):
+        rows = _rows(doc)
+        _set_rows(doc, np.vstack([rows, rows[-1:]]))
+
+    v = validate_certificate(_tampered(path, tmp_path, twice))
+    assert not v.valid and not _checks(v)["states"].ok and "twice" in _checks(v)["states"].message
