@@ -91,7 +91,7 @@ from .runners import limits_of
 
 __all__ = ["REPLAN_KINDS", "uses_battery", "run_replan_check", "replan_system", "replay_battery", "battery_simulator",
            "battery_counterexample", "trace_row", "trace_components", "replan_setup", "battery_failure", "DELEGATED_KINDS",
-           "SAT_BATTERY_KINDS"]
+           "SAT_BATTERY_KINDS", "witness_steps"]
 
 REPLAN_KINDS = ("energy-safe", "replan-feasible", "mission-reachable", "mission-nonblocking", "mission-invariant",
                 "nominal-completion", "no-stall")
@@ -192,10 +192,14 @@ def run_replan_check(spec: CheckSpec, model: Model, ctx: Context, t0: float) -> 
                    "closed_loop_states": setup.cl.n_states, "energy": system.describe(),
                    "replan_edges": int(g.replans().size), "exhausted_states": int(g.exhausted.sum()),
                    "environment": setup.environment.describe(), **r.details}
-        from ..mission.replan_certificate import REPLAN_CERT_KINDS
+        from ..mission.replan_certificate import REPLAN_CERT_KINDS, REPLAN_FAIL_CERT_KINDS
 
         proof = ENUMERATED if r.verdict is Verdict.PASS else r.proof
-        if r.verdict is Verdict.PASS and ctx.certificate_dir is not None and spec.kind in REPLAN_CERT_KINDS:
+        if spec.kind in REPLAN_FAIL_CERT_KINDS:  # a pass is a witness; a fail rests on the search
+            proof = ENUMERATED if r.verdict is Verdict.FAIL else None
+        proved = Verdict.FAIL if spec.kind in REPLAN_FAIL_CERT_KINDS else Verdict.PASS
+        if (r.verdict is proved and out.error is None and ctx.certificate_dir is not None
+                and spec.kind in REPLAN_CERT_KINDS + REPLAN_FAIL_CERT_KINDS):
             try:
                 proof = replace(ENUMERATED, certificate=_write_certificate(spec, setup, system, g, nominal,
                                                                            ctx.certificate_dir))
@@ -235,6 +239,11 @@ def _write_certificate(spec, setup, system, g, nominal, folder) -> str:
         kw.update(allowed=names, rank=rank)
     elif spec.kind in ("mission-nonblocking", "nominal-completion", "no-stall"):
         kw.update(_live_certificate_args(spec, setup, system, g, nominal))
+    elif spec.kind == "mission-reachable":  # the goal proved unreachable: false in the region the allowed events reach
+        via = option(spec, "via", "nominal", ("nominal", "any"))
+        allowed, _ = allowed_events(spec, setup, via, nominal)
+        text, _gm = _goal_mask(spec, system, g, "goal == plan")
+        kw.update(predicate=text, region=g.bfs(np.array([0]), allowed).seen, joint_extra={"via": via})
     cert = replan_certificate(spec, setup, system, g, es, nominal=nominal, **kw)
     Path(folder).mkdir(parents=True, exist_ok=True)
     return str(write_certificate(Path(folder) / f"{safe_filename(spec.name)}.cert.json", cert))
@@ -526,13 +535,77 @@ def _reachable(spec, setup, system, g, nominal) -> Outcome:
     hits = np.flatnonzero(R.seen & gm)
     n = int(R.seen.sum())
     if hits.size:
-        return Outcome(spec, Result(Verdict.PASS, n, g.n_transitions, details={"goal": text}))
+        return _witnessed(spec, setup, system, g, R, hits, n, text, names, nominal)
+    # the deepest state shown (its trace re-checked exactly); the unreachability itself needs no realisable trace
+    # (the abstraction over-approximates the runs), so shallower ones are tried, down to the initial state
     cand = np.flatnonzero(R.seen)
-    s = int(cand[np.argmax(R.depth[cand])])
-    return _fail(spec, setup, system, g, [s], n, g.n_transitions, "unreachable",
+    deep = cand[np.argsort(-R.depth[cand], kind="stable")][:CANDIDATES - 1]
+    ids = np.concatenate([deep[deep != 0], [0]])
+    return _fail(spec, setup, system, g, ids, n, g.n_transitions, "unreachable",
                  f"the goal '{text}' is not reachable ({via} events); deepest state shown",
                  "the goal is unreachable", {"kind": "unreachable", "goal": text, "allowed": names}, {"goal": text},
                  nominal=nominal)
+
+
+#: The columns a witness records at every step (the others where they change).
+_ALWAYS = ("manager.mode", "manager.plan", "battery", "whereabouts")
+
+
+def witness_steps(cex: Counterexample) -> dict:
+    """A witness trace as the simulator replays it (:meth:`EnergySimulator.replay_steps`): ``{"initial", "steps"}``,
+    each step's ``states`` the columns that changed and the mode, plan, battery and whereabouts."""
+    tr = cex.trace
+    prev = dict(zip(tr.components, tr.initial))
+    steps = []
+    for st in tr.steps:
+        now = dict(zip(tr.components, st.states))
+        steps.append({"event": st.event, "issuer": st.issuer,
+                      "states": {k: v for k, v in now.items() if k in _ALWAYS or prev.get(k) != v}})
+        prev = now
+    return {"initial": dict(zip(tr.components, tr.initial)), "steps": steps}
+
+
+def _witnessed(spec, setup, system, g, R, hits, n, text, names, nominal) -> Outcome:
+    """A pass of ``mission-reachable``: a witness, the shortest path to a goal along the allowed events that the
+    exact consumptions realise (the abstraction over-approximates: a witness must be re-checked), replayed by the
+    reference simulator, which finds the goal true at its end (claim ``reached``).
+
+    None of the first :data:`CANDIDATES` goal states realisable: ``unknown``.  A witness the simulator refutes: an
+    internal error.
+    """
+    ids = hits[np.argsort(R.depth[hits], kind="stable")][:CANDIDATES]
+    claim = {"kind": "reached", "goal": text, "allowed": names, "restricted_from": 0}
+    details = {"goal": text}
+    cex = None
+    tried = 0
+    for s in ids.tolist():
+        tried += 1
+        cand, exact, bad = battery_counterexample("reached", setup, system, g, s, f"the goal '{text}' is reached",
+                                                  claim, R.path(s))
+        if bad is not None:
+            return Outcome(spec, Result(Verdict.PASS, n, g.n_transitions, details=details),
+                           error=f"internal error: the witness does not replay on the automata ({bad})")
+        if exact is not None:
+            cex = cand
+            break
+    details["witnesses_rechecked"] = tried
+    if cex is None:
+        return Outcome(spec, Result(Verdict.UNKNOWN, n, g.n_transitions, details=details,
+                                    reason=f"the goal '{text}' is reached in the abstraction, but none of the {tried} "
+                                           "witnesses re-checked is realisable with the exact consumptions "
+                                           f"(resolution {system.energy.resolution}): refine the resolution"))
+    details.update(witness_length=len(cex.trace.steps), witness=[st.event for st in cex.trace.steps],
+                   witness_replans=cex.extra["replans"], witness_energy_exact=cex.extra["energy_exact"],
+                   witness_trace={**witness_steps(cex), "claim": claim})
+    if not getattr(setup, "replay", True):
+        return Outcome(spec, Result(Verdict.PASS, n, g.n_transitions, details=details))
+    ok, msg = replay_battery(setup, system, cex, nominal)
+    details["witness_replayed"] = ok
+    result = Result(Verdict.PASS, n, g.n_transitions, details=details)
+    if not ok:
+        return Outcome(spec, result, error=f"internal error: the reference simulator refuted the witness ({msg})",
+                       replayed=False, replay_message=msg)
+    return Outcome(spec, result, replayed=True, replay_message=msg)
 
 
 def _nonblocking(spec, setup, system, g, nominal) -> Outcome:

@@ -687,6 +687,14 @@ class EnergySimulator:
                     return Confirmation(False, f"not confirmed: more than {max_states:,} states to search")
                 return Confirmation(not r, "confirmed: the plan chosen cannot be flown to its end" if not r
                                     else "the plan chosen can be flown to its end")
+            if kind == "reached":  # a witness: the goal true at its end (the steps replayed, realisable)
+                text = claim.get("goal")
+                if not text:
+                    return Confirmation(False, "the claim names no goal")
+                if not _holds(self, text, final):
+                    return Confirmation(False, f"the goal '{text}' is false at the end of the witness")
+                return Confirmation(True, f"confirmed: the witness reaches the goal '{text}'"
+                                          + (" (with the battery exhausted)" if final.dead else ""))
             if kind in ("blocking", "unreachable"):
                 text = claim.get("goal")
                 if not text:

@@ -126,12 +126,16 @@ from ..sat.certificate import (
 from .generic_certificate import decode_array, encode_array, file_entry, hashed_file, joint_components
 from .setup import option_path
 
-__all__ = ["REPLAN_CERT_KINDS", "LIVE_KINDS", "replan_certificate", "live_functions", "simulator_states", "state_key",
+__all__ = ["REPLAN_CERT_KINDS", "REPLAN_FAIL_CERT_KINDS", "LIVE_KINDS", "replan_certificate", "live_functions", "simulator_states", "state_key",
            "state_of_key", "validate_replan"]
 
 #: The kinds with a battery whose passes carry a certificate.
 REPLAN_CERT_KINDS = ("energy-safe", "replan-feasible", "mission-invariant", "mission-nonblocking",
                      "nominal-completion", "no-stall")
+
+#: The kinds with a battery whose *fails* carry a certificate: ``mission-reachable`` (the goal proved unreachable:
+#: the states reachable with the allowed events, closed under them, none a goal).
+REPLAN_FAIL_CERT_KINDS = ("mission-reachable",)
 
 #: The liveness kinds among them (ranks; nominal-completion an order too).
 LIVE_KINDS = ("mission-nonblocking", "nominal-completion")
@@ -493,7 +497,7 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
     checks.append(Check("model", True, f"{oc.where} (SHA-256 {oc.sha256[:16]}...)"))
     prop, joint, sec = cert["property"], cert.get("joint"), cert.get("states")
     kind = prop["kind"]
-    if kind not in REPLAN_CERT_KINDS:
+    if kind not in REPLAN_CERT_KINDS + REPLAN_FAIL_CERT_KINDS:
         raise CertificateError(f"{path}: a '{kind}' property with a battery has no certificate")
     if cert["proof"].get("kind") != "states":
         raise CertificateError(f"{path}: a certificate with a battery is a 'states' proof")
@@ -656,6 +660,18 @@ def validate_replan(oc: OpenCertificate | str | Path, *, model=None, solver=None
         ok = not bad.size
         msg = "the predicate holds in every state" if ok else \
             f"the predicate is false in {bad.size:,} state(s), e.g. ({text(states[int(bad[0])])})"
+    elif kind == "mission-reachable":  # the goal unreachable: false in every state reached with the allowed events
+        pred = prop.get("predicate")
+        if not isinstance(pred, str):
+            raise CertificateError(f"{path}: a mission-reachable certificate needs its goal as the predicate")
+        try:
+            goal = np.array([_holds(es, pred, x) for x in part_states], dtype=bool)[core_of]
+        except VerifierError as exc:
+            raise CertificateError(f"{path}: goal: {exc}") from None
+        hit = np.flatnonzero(goal)
+        ok = not hit.size
+        msg = (f"the goal '{pred}' is false in every state reachable with the allowed events: it is unreachable" if ok
+               else f"the goal holds in {hit.size:,} state(s) of the invariant, e.g. ({text(states[int(hit[0])])})")
     elif kind == "no-stall":
         ok, msg = _no_stall(es, states, part_states, core_of, waits, text)
     elif kind in LIVE_KINDS:
@@ -697,6 +713,11 @@ def _relations(kind: str, joint: dict, es, path):
         if start not in ("initial", "reachable"):
             raise CertificateError(f"{path}: 'joint.from' must be 'initial' or 'reachable'")
         return (allowed if start == "initial" else None), allowed, ()
+    if kind == "mission-reachable":  # closed under the events a path to the goal may use
+        via = joint.get("via")
+        if via not in ("nominal", "any"):
+            raise CertificateError(f"{path}: 'joint.via' must be 'nominal' or 'any'")
+        return (None if via == "any" else es.base.nominal), None, ()
     if kind in ("mission-nonblocking", "no-stall"):
         via = joint.get("via")
         if via not in ("nominal", "any"):
