@@ -1323,6 +1323,15 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
                 items.append(AuditItem(f"counterexample {c['name']}", "failed", "its model is not among the certified copies"))
             else:
                 items.append(_replay_item(c, copies[c["model"]][1]))
+        wit = (c.get("details") or {}).get("witness_trace")
+        if c["kind"] == "mission-reachable" and _is_battery(c) and _proved_verdict(c) == "pass":
+            if not isinstance(wit, dict):
+                items.append(AuditItem(f"witness {c['name']}", "failed", "a pass of mission-reachable with a battery "
+                                                                          "without its witness (details.witness_trace)"))
+            else:
+                claim, via = _witness_claim(c, wit)
+                items.append(battery_replay_item(c, copies, inputs, f"witness {c['name']}", wit.get("steps"),
+                                                 claim, wit.get("initial"), via=via))
         proof = c.get("proof")
         if proof:
             items.append(_proof_item(c, proof, base, cert, copies, inputs, solver))
@@ -1333,6 +1342,22 @@ def audit(path: str | Path, *, rerun: bool = False, solver: str | None = None) -
     if rerun:
         items += _rerun_items(cert, copies, inputs)
     return Audit(str(path), tuple(items))
+
+
+def _witness_claim(c: Mapping[str, Any], wit: Mapping[str, Any]) -> tuple[dict | None, str | None]:
+    """``(claim, via)``: what a witness must confirm -- ``reached``, with the check's goal and events (not those the
+    witness names)."""
+    from ..mission.setup import option
+
+    claim = wit.get("claim")
+    if not isinstance(claim, dict) or claim.get("kind") != "reached":
+        return None, None
+    try:
+        cs = recorded_spec(c, Path("."))
+        goal, via = option(cs, "goal", "goal == plan"), option(cs, "via", "nominal", ("nominal", "any"))
+    except VerifierError:
+        return None, None
+    return {"kind": "reached", "goal": goal}, via
 
 
 def _audit_copy(base: Path, m: Mapping[str, Any], what: str, suffix: str, items: list) -> Path | None:
@@ -1369,6 +1394,8 @@ def _mission_replay_item(c, copies, inputs) -> AuditItem:
     setup, claim = cex.get("setup") or {}, cex.get("claim")
     if _is_generic(c):
         return _generic_replay_item(c, copies, inputs)
+    if _is_battery(c):
+        return battery_replay_item(c, copies, inputs, name, cex.get("steps"), claim, cex.get("initial"))
     if c["model"] not in copies or files.get("policy") not in inputs or files.get("mission") not in inputs:
         return AuditItem(name, "failed", "its model, policy or mission is not among the certified copies")
     if not claim or not isinstance(cex.get("steps"), list):
@@ -1384,6 +1411,46 @@ def _mission_replay_item(c, copies, inputs) -> AuditItem:
     except (VerifierError, ValueError, KeyError, TypeError) as exc:
         return AuditItem(name, "failed", f"cannot be replayed: {exc}")
     return AuditItem(name, "ok" if conf.ok else "failed", f"replayed by the reference simulator on the certified copies: {conf.message}")
+
+
+def battery_replay_item(c, copies, inputs, name: str, steps, claim, initial, *, via: str | None = None) -> AuditItem:
+    """A trace of a check with a battery (a counterexample, or a ``mission-reachable`` witness) replayed by the
+    reference simulator with the battery (:func:`verifier.mission.energy_replay.build_energy_simulator`) on the
+    certified model, policy, mission, consumption and environment copies, with the check's recorded figures; the
+    claim confirmed at its end.  ``via`` (a witness): the uncontrollable events the trace may use are the check's
+    (``nominal``: the rebuilt simulator's nominal events; ``any``: every one), not those the claim names."""
+    from ..mission.energy_replay import build_energy_simulator
+    from ..mission.setup import DEFAULT_NOMINAL, option, option_list
+
+    files = c.get("inputs") or {}
+    if c["model"] not in copies or any(files.get(r) not in inputs for r in ("policy", "mission", "consumption")):
+        return AuditItem(name, "failed", "its model, policy, mission or consumption is not among the certified copies")
+    if not claim or not isinstance(steps, list):
+        return AuditItem(name, "failed", "a trace with a battery without its claim or steps")
+    try:
+        cs = recorded_spec(c, copies[c["model"]][0], inputs)
+        if option(cs, "supervisors", "specs", ("specs", "local")) != "specs" or option_list(cs, "plants") \
+                or option_list(cs, "specs"):
+            return AuditItem(name, "skipped", "the simulator replays setups with the model's specifications as "
+                                              "supervisors only")
+        order_text = option(cs, "order", "optimal")
+        order = None if order_text == "optimal" else \
+            tuple(int(x.strip().lstrip("Ff")) for x in str(order_text).split(",") if x.strip())
+        res, tol = option(cs, "resolution"), option(cs, "tolerance")
+        env = str(inputs[files["environment"]]) if files.get("environment") in inputs else "free"
+        sim = build_energy_simulator(
+            copies[c["model"]][0], inputs[files["policy"]], inputs[files["mission"]], inputs[files["consumption"]],
+            battery=float(option(cs, "battery")), resolution=None if res is None else float(res),
+            tolerance=None if tol is None else float(tol), margin=option(cs, "margin", "nominal"),
+            replanning=option(cs, "replanning", "true") == "true", monitor=option(cs, "monitor", "false") == "true",
+            order=order, nominal=option_list(cs, "nominal", DEFAULT_NOMINAL), environment=env)
+        if via is not None:
+            claim = {**claim, "allowed": None if via == "any" else sorted(sim.base.nominal), "restricted_from": 0}
+        conf = sim.confirm(steps, claim, initial=initial)
+    except (VerifierError, ValueError, KeyError, TypeError) as exc:
+        return AuditItem(name, "failed", f"cannot be replayed: {exc}")
+    return AuditItem(name, "ok" if conf.ok else "failed", "replayed by the reference simulator with the battery on "
+                                                          f"the certified copies: {conf.message}")
 
 
 def _generic_replay_item(c, copies, inputs) -> AuditItem:
@@ -1458,14 +1525,14 @@ def _proved_verdict(c: Mapping[str, Any]) -> str:
 
 def _missing_proof_item(c: Mapping[str, Any]) -> AuditItem | None:
     """A check decided by the SAT engine in the direction a proof establishes must carry its proof."""
-    from ..mission.replan_certificate import REPLAN_CERT_KINDS
+    from ..mission.replan_certificate import REPLAN_CERT_KINDS, REPLAN_FAIL_CERT_KINDS
 
     want = PROOF_KINDS.get(c["kind"])
     if _is_generic(c) and want is not None and want[0] == _proved_verdict(c):
         return AuditItem(f"proof {c['name']}", "failed", f"the mission-generic check '{c['name']}' ({c['verdict']}) "
                          "carries no proof certificate")
-    if (_is_battery(c) and c.get("engine") != "sat" and c["kind"] in REPLAN_CERT_KINDS
-            and _proved_verdict(c) == "pass"):  # the explicit engine writes these proofs under certify
+    if (_is_battery(c) and c.get("engine") != "sat" and c["kind"] in REPLAN_CERT_KINDS + REPLAN_FAIL_CERT_KINDS
+            and want is not None and want[0] == _proved_verdict(c)):  # the explicit engine writes these under certify
         return AuditItem(f"proof {c['name']}", "failed", f"the check with a battery '{c['name']}' "
                          f"({c['verdict']}) carries no proof certificate")
     if c.get("engine") != "sat" or want is None or want[0] != _proved_verdict(c):
@@ -1625,6 +1692,9 @@ def _expected_battery(c, cs, cert, base: Path, plants, names, sup) -> dict:
         predicate = option(cs, "goal", DEFAULT_GOAL)
     elif kind == "no-stall":
         joint.update(via=option(cs, "via", "any", ("nominal", "any")), wait_for=list(option_list(cs, "wait_for")))
+    elif kind == "mission-reachable":  # the goal unreachable with the allowed events
+        joint["via"] = option(cs, "via", "nominal", ("nominal", "any"))
+        predicate = option(cs, "goal", "goal == plan")
     return {"kind": kind, "plants": [a.name for a in plants],
             "specs": names if sup == "specs" else [f"S_{n}" for n in names],
             "predicate": predicate, "joint": joint, "battery": True}

@@ -81,7 +81,7 @@ from .plan_events import TaskKind, plan_tasks
 from .planner import Consumption, Resume, replan
 from .simulator import Confirmation, SimState, Simulator
 
-__all__ = ["EnergySimulator", "BatteryState", "plan_label", "where_label", "DEAD"]
+__all__ = ["EnergySimulator", "BatteryState", "plan_label", "where_label", "DEAD", "build_energy_simulator"]
 
 #: The counter of a dead battery (real charge below 0).
 DEAD = -1
@@ -718,6 +718,31 @@ class EnergySimulator:
         except ModelError as exc:
             return Confirmation(False, f"not confirmed: {exc}")
         return Confirmation(False, f"unknown claim '{kind}'")
+
+
+def build_energy_simulator(model_path, policy_path, mission_path, consumption_path, *, battery: float,
+                           resolution: float | None = None, tolerance: float | None = None, margin: str = "nominal",
+                           replanning: bool = True, monitor: bool = False, order=None, nominal=None,
+                           environment: str | None = None) -> EnergySimulator:
+    """An :class:`EnergySimulator` from the files alone (the audit's replay of witnesses and counterexamples).
+
+    The base simulator is :func:`verifier.mission.simulator.build_simulator`'s
+    (the model's specifications as supervisors); ``resolution`` and
+    ``tolerance`` default to the consumption file's ``[energy]`` table
+    (:func:`verifier.mission.energy.load_energy`, which only reads the file).
+    """
+    from ..formats.mission import read_mission
+    from .energy import load_energy
+    from .planner import plan
+    from .simulator import DEFAULT_NOMINAL, build_simulator
+
+    mission = read_mission(mission_path)
+    order = tuple(order) if order else tuple(plan(mission).order)
+    base = build_simulator(model_path, policy_path, mission_path, order=order,
+                           nominal=DEFAULT_NOMINAL if nominal is None else tuple(nominal), environment=environment)
+    e = load_energy(consumption_path, battery=battery, resolution=resolution, tolerance=tolerance)
+    return EnergySimulator(base, mission, order, battery=e.battery, resolution=e.resolution, tolerance=e.tolerance,
+                           consumption=e.consumption, margin=margin, replanning=replanning, monitor=monitor)
 
 
 def _holds(es: EnergySimulator, text: str, x: BatteryState) -> bool:
