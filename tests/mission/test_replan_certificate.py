@@ -563,3 +563,151 @@ def test_a_state_listed_twice_is_rejected(small, tmp_path):
 
     v = validate_certificate(_tampered(path, tmp_path, twice))
     assert not v.valid and not _checks(v)["states"].ok and "twice" in _checks(v)["states"].message
+
+
+# ---------------------------------------------------------------- mission-reachable with a battery
+
+def _reach(folder, mission, battery, resolution="1.0", monitor="false", **extra):
+    opts = {"policy": str(AUV / "manager.toml"), "mission": str(mission), "environment": "vehicle",
+            "battery": battery, "resolution": resolution, "tolerance": "0.1", "monitor": monitor, "margin": "upper",
+            "consumption": str(CONSUMPTION), **extra}
+    spec = CheckSpec("reach", "mission-reachable", (AUV / "auv.wmod").resolve(), opts)
+    return run_mission_check(spec, load_model(spec.model), Context(certificate_dir=Path(folder)))
+
+
+@pytest.fixture(scope="module")
+def reach(tmp_path_factory):
+    """The two-phase mission: 2 units reach the plan's end (the replanner drops phase 2), 1 unit reaches it only in
+    the abstraction; fig6_3 with 11 units and the monitor: the warning is forced at once, the plan's end unreachable
+    with nominal events (16 states)."""
+    tmp = tmp_path_factory.mktemp("replan-reach")
+    two = tmp / "two.txt"
+    two.write_text(TWO_PHASES)
+    return {"pass": _reach(tmp, two, "2"), "spurious": _reach(tmp, two, "1"),
+            "fail": _reach(tmp, FIG63, "11", monitor="true")}
+
+
+def test_a_reachable_pass_is_a_replayed_realisable_witness(reach):
+    out = reach["pass"]
+    assert out.verdict == "pass" and out.error is None and out.replayed is True, (out.error, out.replay_message)
+    d = out.result.details
+    assert out.result.proof is None  # a pass is its witness, no certificate
+    assert d["witness_length"] == len(d["witness"]) == len(d["witness_trace"]["steps"]) > 0
+    assert d["witness_replans"] and d["witness_energy_exact"][0] <= d["witness_energy_exact"][1]
+    assert d["witness_trace"]["claim"]["kind"] == "reached"
+
+
+def test_a_witness_only_the_abstraction_has_is_unknown_not_pass(reach):
+    out = reach["spurious"]
+    assert out.verdict == "unknown" and "realisable" in out.result.reason
+
+
+def _energy_sim(mission, battery, monitor):
+    from verifier.mission.energy_replay import build_energy_simulator
+
+    return build_energy_simulator(AUV / "auv.wmod", AUV / "manager.toml", mission, CONSUMPTION, battery=battery,
+                                  resolution=1.0, tolerance=0.1, margin="upper", monitor=monitor,
+                                  environment="vehicle")
+
+
+def test_a_tampered_witness_is_refuted(reach, tmp_path):
+    """The battery simulator, built from the files alone, replays the witness; a changed battery, plan or goal is
+    refuted."""
+    wit = reach["pass"].result.details["witness_trace"]
+    two = tmp_path / "two.txt"
+    two.write_text(TWO_PHASES)
+    sim = _energy_sim(two, 2.0, False)
+    conf = sim.confirm(wit["steps"], wit["claim"], initial=wit["initial"])
+    assert conf, conf.message
+    steps = [dict(st, states=dict(st["states"])) for st in wit["steps"]]
+    steps[-1]["states"]["battery"] = "[9, 9]"
+    assert not sim.confirm(steps, wit["claim"], initial=wit["initial"])
+    assert not sim.confirm(wit["steps"][:-1], wit["claim"], initial=wit["initial"])  # the goal not yet reached
+    assert not sim.confirm(wit["steps"], dict(wit["claim"], goal="goal == none"), initial=wit["initial"])
+    # a fault on the way is not a nominal witness
+    faulty = [{"event": "er_m", "issuer": "environment"}] + list(wit["steps"])
+    assert not sim.confirm(faulty, wit["claim"], initial=wit["initial"])
+
+
+def test_an_unreachable_goal_has_a_closure_certificate(reach, tmp_path):
+    out = reach["fail"]
+    assert out.verdict == "fail" and out.error is None and out.replayed is True
+    path = Path(out.result.proof.certificate)
+    v = validate_certificate(path)
+    assert v.valid, v.message
+    c = _checks(v)
+    assert "unreachable" in c["property"].message
+    doc = json.loads(path.read_text())
+    assert doc["property"]["kind"] == "mission-reachable" and doc["joint"]["via"] == "nominal"
+    assert doc["property"]["predicate"] == "goal == plan" and doc["states"]["count"] == out.result.states
+
+    # the goal of another check (true at the start) is not unreachable
+    v = validate_certificate(_tampered(path, tmp_path, lambda d: d["property"].update(predicate="goal == none")))
+    assert not v.valid and _checks(v)["consecution"].ok and not _checks(v)["property"].ok
+    # closed under the nominal events only: not under every one
+    v = validate_certificate(_tampered(path, tmp_path, lambda d: d["joint"].update(via="any")))
+    assert not v.valid and not _checks(v)["consecution"].ok
+    doc0 = json.loads(path.read_text())
+    init = _initial_row(doc0)
+    victim = next(i for i in range(doc0["states"]["count"]) if i != init)
+    v = validate_certificate(_tampered(path, tmp_path, lambda d: _set_rows(d, np.delete(_rows(d), victim, axis=0))))
+    assert not v.valid and not _checks(v)["consecution"].ok
+
+
+@pytest.mark.slow
+def test_audit_replays_battery_traces_and_binds_the_reachable_proof(tmp_path):
+    """certify + audit: the counterexample of a battery fail and the witness of a battery mission-reachable pass are
+    replayed by the battery simulator on the certified copies; the unreachable goal's certificate is bound to the
+    check; a missing proof or a tampered witness fails the audit."""
+    from click.testing import CliRunner
+
+    from verifier.checks.certify import audit
+    from verifier.cli import main
+
+    two = tmp_path / "two.txt"
+    two.write_text(TWO_PHASES)
+    (tmp_path / "p.toml").write_text(f'''model = "{AUV / 'auv.wmod'}"
+[defaults]
+mission = "{FIG63}"
+consumption = "{CONSUMPTION}"
+policy = "{AUV / 'manager.toml'}"
+environment = "vehicle"
+resolution = "1.0"
+tolerance = "0.1"
+margin = "upper"
+monitor = "true"
+
+[[check]]
+name = "unsafe"
+kind = "energy-safe"
+battery = "4"
+
+[[check]]
+name = "unreachable"
+kind = "mission-reachable"
+battery = "11"
+
+[[check]]
+name = "reachable"
+kind = "mission-reachable"
+mission = "{two}"
+battery = "2"
+monitor = "false"
+''')
+    cert = tmp_path / "base" / "certificate.json"
+    r = CliRunner().invoke(main, ["certify", str(tmp_path / "p.toml"), "--baseline", str(cert), "--write", "--quiet"],
+                           catch_exceptions=False)
+    doc = json.loads(cert.read_text())
+    verdicts = {c["name"]: c["verdict"] for c in doc["checks"]}
+    assert verdicts == {"unsafe": "fail", "unreachable": "fail", "reachable": "pass"}, (verdicts, r.output)
+    items = {i.name: i for i in audit(cert).items}
+    for name in ("counterexample unsafe", "counterexample unreachable", "proof unreachable", "witness reachable"):
+        assert items[name].status == "ok", items[name]
+    by = {c["name"]: c for c in doc["checks"]}
+    del by["unreachable"]["proof"]
+    steps = by["reachable"]["details"]["witness_trace"]["steps"]
+    steps[-1]["states"]["battery"] = "[9, 9]"
+    cert.write_text(json.dumps(doc))
+    items = {i.name: i for i in audit(cert).items}
+    assert items["proof unreachable"].status == "failed" and "carries no proof" in items["proof unreachable"].message
+    assert items["witness reachable"].status == "failed"
