@@ -74,7 +74,11 @@ margin, replanning, monitor, plan order and consumption copy (and goal, ``via``,
 ``wait_for``, ``assume``/``from`` for the liveness kinds and no-stall); a
 mission-generic check in the direction such a proof establishes (a pass; a
 ``mission-reachable`` fail) must carry one, and so must a pass with a battery
-of a kind that has a certificate (``REPLAN_CERT_KINDS``).  A check
+of a kind that has a certificate (``REPLAN_CERT_KINDS``), and a ``mission-reachable``
+fail with a battery (``REPLAN_FAIL_CERT_KINDS``).  Traces of checks with a battery
+(counterexamples, and the witness a ``mission-reachable`` pass with a battery must
+carry in ``details.witness_trace``) are replayed by the reference simulator with the
+battery built from the certified copies and the check's figures, goal and events.  A check
 the SAT engine decided in the direction a proof establishes (a PASS; for
 ``mission-reachable`` the goal proved unreachable) must carry its proof
 (k-induction proofs of mission kinds, which have no certificate format, are

@@ -27,7 +27,12 @@ Kinds
     ``replan-feasible``           every plan the replanner chooses (at a phase end) can be
                                   flown to its end from where it was chosen, with manager and
                                   nominal events and no further replan
-    ``mission-reachable``         as without battery (the plan's end reachable, nominal events)
+    ``mission-reachable``         as without battery (the plan's end reachable, nominal events);
+                                  a pass is a *witness*: the shortest path to a goal that the
+                                  exact consumptions realise (none of the first 400: ``unknown``),
+                                  replayed by the battery simulator (``details.witness_trace``,
+                                  claim ``reached``); a fail writes a closure certificate (the
+                                  region the allowed events reach, no goal in it)
     ``mission-nonblocking``       as without battery; an exhausted battery is a state without a goal
     ``mission-invariant``         as without battery, over every plan variant
     ``nominal-completion``        as without battery (``assume``, ``from``, ``goal``): under the

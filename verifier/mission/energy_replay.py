@@ -47,8 +47,23 @@ Idea
     and allowed events without a change of plan), ``blocking`` and
     ``unreachable`` (no goal reachable), ``invariant`` (the predicate false),
     ``cycle`` (the loop returns to the same state, battery included, with a
-    manager event and no goal) and ``stall`` (the plan's next controllable
-    event disabled by the claimed automaton).
+    manager event and no goal), ``stall`` (the plan's next controllable
+    event disabled by the claimed automaton) and, for a witness of
+    ``mission-reachable``, ``reached`` (the goal true at the end of a
+    realisable replay).
+
+Successors, memoised
+    :meth:`EnergySimulator.successors` (the certificate checker's and the
+    confirmation searches' step) splits a state's successors into what the
+    battery counter does not change -- the events the plants, supervisors
+    and manager allow (bit sets per automaton state, built once from
+    :meth:`Automaton.step`), the next automata and manager state, the
+    energy drop, the whereabouts, the phase ended -- memoised per (plan,
+    simulator state, whereabouts) (at most ``MOVES_MEMO`` entries), and
+    what it does: the monitor's filter (its levels memoised per plan and
+    whereabouts), the counter's arithmetic and the replanner's groups of
+    gauge readings.  A test holds it equal to :meth:`possible` and
+    :meth:`after` event by event.
 
 What is shared with the checker, what is not
     Shared: the automata (:meth:`Automaton.step`), the policy, mission and

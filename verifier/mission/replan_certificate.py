@@ -28,6 +28,13 @@ Idea
     * ``property``, per kind (the kinds' bad states as the simulator's own
       counterexample confirmation defines them):
 
+      - ``mission-reachable`` (a *fail*: the goal unreachable): ``Inv`` is the
+        region the allowed events reach (closed under the manager's and,
+        with ``via = "nominal"``, the nominal events), and the goal (the
+        certificate's predicate) is false in every state of it; a pass of
+        this kind is its witness (:mod:`verifier.checks.mission_replan`),
+        not a certificate;
+
       - ``energy-safe``: no state of ``Inv`` has an exhausted battery, and in
         none before a goal is the counter's lower bound below the energy home
         from the farthest point of the whereabouts (upper figure) plus the
@@ -99,12 +106,19 @@ What the checker trusts, what is its own
     nothing with :mod:`verifier.mission.replan`, :mod:`verifier.mission.energy`,
     the compiled managers or the closed loop's tables.
 
+Speed
+    The checker groups the rows by their battery-free part (automata,
+    manager, plan, whereabouts: one mixed-radix integer key per row, no
+    sort of the whole table) and builds one simulator state per part; it
+    visits the rows part by part, so the simulator's memo of the
+    battery-free successors (:meth:`EnergySimulator.successors`) serves
+    every battery of a part.  What reads no battery (the goal, the
+    predicate, a stall, the energy home) is evaluated once per part.  The
+    486,708 states of ``T-III-energy-safe-monitor`` verify in about 27 s
+    user CPU and 450 MB (it did not finish in 40 minutes before).
+
 Limitations
-    The checker steps every state in plain Python (a few thousand states a
-    second): the AUV's 60,000 states at resolution 1.0 take minutes.  The
-    certificate is as large as the invariant.  A ``mission-reachable`` pass
-    with a battery is its witness trace, and a ``mission-reachable`` fail
-    (the goal unreachable) carries no certificate yet.
+    The certificate is as large as the invariant.
 """
 
 from __future__ import annotations
