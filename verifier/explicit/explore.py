@@ -36,7 +36,10 @@ Large searches run each chunk through the compiled kernels of
 :mod:`verifier.explicit.kernel` (numba) instead: the enabled events of a row
 come from per-component bit sets of disabled events, each successor key is
 computed and looked up in one loop, and the results (ids, parents, edges,
-counts) are those of the numpy code, which stays the path of small searches,
+counts) are those of the numpy code (with one-word keys, no ``admit`` and one
+thread, one call per chunk of :func:`verifier.explicit.kernel.expand_chunk`,
+which writes the new states and reverse edges straight into the space's
+buffers), which stays the path of small searches,
 of platforms without numba and of ``VERIFIER_KERNEL=numpy``.  With the default
 ``VERIFIER_KERNEL=auto`` the kernels take over at the layer where the search
 holds :data:`KERNEL_AFTER` states, because importing numba and loading the
@@ -59,7 +62,7 @@ from .product import ProductStateNames, SyncProduct
 from ..errors import LimitReached
 from ..resources import NO_LIMITS, Limits, Progress
 from ..result import Step, Trace
-from .statespace import Growable, kernel_mode, kernels, make_index, parent_path
+from .statespace import SMALL_BATCH, Growable, kernel_mode, kernels, make_index, parent_path
 
 __all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER"]
 
@@ -121,10 +124,34 @@ class StateSpace:
         self.violations = (np.empty(0, np.int32), np.empty(0, np.int32), np.empty(0, np.int32))
         self.bad = np.empty(0, np.int32)
         self.edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.reverse_edges: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse_chunks: list | None = None  # (the same, per chunk, until someone asks for one array)
+        self.kernel = None  # the compiled kernels (verifier.explicit.kernel) if the search ran them
         self.seconds = 0.0
 
     # -- data ------------------------------------------------------------------------
+
+    @property
+    def reverse_edges(self) -> np.ndarray | None:
+        """The edges of ``record_edges="reverse"``: ``dst << 32 | src`` (int64), self-loops left out; else None."""
+        if self._reverse_chunks is not None:
+            ch, self._reverse_chunks = self._reverse_chunks, None
+            self._reverse = (ch[0] if len(ch) == 1 else np.concatenate(ch)) if ch else np.empty(0, np.int64)
+        return self._reverse
+
+    @reverse_edges.setter
+    def reverse_edges(self, value: np.ndarray | None) -> None:
+        self._reverse_chunks = None
+        self._reverse = value
+
+    def take_reverse_chunks(self) -> list | None:
+        """Hand over the reverse edges as the search recorded them (a list of arrays; the space keeps none)."""
+        if self._reverse_chunks is None:
+            if self._reverse is None:
+                return None
+            self._reverse_chunks = [self._reverse]
+        ch, self._reverse_chunks, self._reverse = self._reverse_chunks, None, None
+        return ch
 
     @property
     def n_states(self) -> int:
@@ -326,7 +353,7 @@ def explore(
         ``"reverse"``: only what coreachability needs, in
         ``reverse_edges``: ``dst << 32 | src`` as int64 (8 bytes a
         transition, self-loops left out), which :class:`ReverseGraph` sorts
-        in place).
+        in place, or after a compiled search places chunk by chunk).
     expand_violating : bool
         If False, states with a monitor hit are recorded but not expanded
         (synthesis removes them anyway, and what is reachable only through
@@ -377,6 +404,7 @@ def explore(
     one_word = layout.n_words == 1
     mode = kernel_mode()
     kern = None  # the compiled kernels, once they run (VERIFIER_KERNEL; auto: from KERNEL_AFTER states on)
+    fused = None  # the scratch of the one-pass kernel, where it applies (one key word, no admit, one thread)
     n_trans = 0
     start, end = 0, 1
     found = bool(bad_chunks)
@@ -387,6 +415,8 @@ def explore(
             if kern is not None:
                 flat = _flat_tables(sp)
                 index.kernel = kern
+                if one_word and admit is None and record_edges in (False, "reverse") and kern.threads() == 1:
+                    fused = _Work(flat[2].shape[0])
             else:
                 mode = "numpy"
         for a in range(start, end, chunk):
@@ -404,7 +434,11 @@ def explore(
                             base_k = np.flatnonzero(~viol)
                 if base_k is None:
                     base_k = np.arange(b - a)
-                n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
+                if fused is not None:
+                    n_trans, found = _chunk_fused(kern, flat, fused, space, index, L, K, base_k, a, predicate,
+                                                  record_edges == "reverse", n_trans, found, e_src, bad_chunks)
+                else:
+                    n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
                                                record_edges, ev_dtype, n_trans, found, e_src, e_ev, e_dst, bad_chunks)
                 stop = limits.exceeded(index.size)
                 if stop:
@@ -530,12 +564,13 @@ def explore(
     if bad_chunks:
         space.bad = np.sort(np.concatenate(bad_chunks))
     if record_edges == "reverse":
-        space.reverse_edges = np.concatenate(e_src) if e_src else np.empty(0, np.int64)
+        space._reverse_chunks = list(e_src)  # (concatenated when asked for: ReverseGraph may not need to)
         e_src.clear()
     elif record_edges:
         cat = lambda xs, dt: np.concatenate(xs) if xs else np.empty(0, dt)  # noqa: E731
         ev = None if record_edges == "pairs" else cat(e_ev, ev_dtype)
         space.edges = (cat(e_src, np.int32), ev, cat(e_dst, np.int32))
+    space.kernel = kern
     space.seconds = time.monotonic() - t0
     return space
 
@@ -611,6 +646,78 @@ def _chunk_kernel(kern, flat, space, index, L, K, base, a, one_word, admit, pred
     return n_trans, found
 
 
+class _Work:
+    """Scratch arrays of the one-pass kernel, reused from chunk to chunk (grown when a chunk needs more)."""
+
+    def __init__(self, n_event_words: int):
+        self.en = np.empty((0, n_event_words), np.uint64)
+        self.cap = 0
+        self.m_arrays: tuple = ()
+
+    def enabled(self, rows: int) -> np.ndarray:
+        """Room for the enabled-event bit sets of ``rows`` rows."""
+        if self.en.shape[0] < rows:
+            self.en = np.empty((rows, self.en.shape[1]), np.uint64)
+        return self.en
+
+    def scratch(self, m: int) -> tuple:
+        """``kb, rb, ids, win, pslot, last`` of :func:`~verifier.explicit.kernel.expand_chunk` for ``m`` successors."""
+        if self.cap < m:
+            self.cap = max(m, 2 * self.cap)
+            n = self.cap
+            self.m_arrays = (np.empty(n, np.int64), np.empty(n, np.int32), np.empty(n, np.int32), np.zeros(n, np.int32),
+                             np.empty(n, np.int64), np.empty(n, np.int64))
+        return self.m_arrays
+
+
+_NO_EDGES = np.empty(0, np.int64)
+
+
+def _chunk_fused(kern, flat, work, space, index, L, K, base, a, predicate, record, n_trans, found, e_src,
+                 bad_chunks):
+    """One chunk of :func:`explore` by the one-pass kernel (:func:`verifier.explicit.kernel.expand_chunk`).
+
+    The successors are looked up (or inserted) as they are computed, and the new states and edges written
+    straight into the state space's buffers: no key, id or row arrays per successor.  Same result as
+    :func:`_chunk_kernel` (and the numpy path), except that the reverse edges of a chunk come in another
+    order (a set: :class:`ReverseGraph` sorts them).
+    """
+    coff, dis, all_ev, ev_ptr, pcomp, pword, poff, cols, dks = flat
+    n_events = ev_ptr.shape[0] - 1
+    counts = np.zeros(n_events, np.int64)
+    base = np.ascontiguousarray(base, dtype=np.int64)
+    K = np.ascontiguousarray(K, dtype=np.int64)
+    en = work.enabled(base.shape[0])
+    m = kern.enabled_counts(L, base, coff, dis, all_ev, en, counts)
+    if m == 0:
+        return n_trans, found
+    tables = index.word_tables(m)
+    if tables is None:  # (the id limit is near: the step by step path raises it exactly)
+        return _chunk_kernel(kern, flat, space, index, L, K, base, a, True, None, predicate,
+                             "reverse" if record else False, np.int32, n_trans, found, e_src, [], [], bad_chunks)
+    dense, dmap, table, kbuf = tables
+    size = index.size
+    lbuf = space._local.reserve(m)
+    pbuf = space._parent.reserve(m)
+    ebuf = space._pevent.reserve(m)
+    edges = np.empty(m, np.int64) if record else _NO_EDGES  # (the pages past the chunk's edges are never touched)
+    n_new, ne = kern.expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, m <= SMALL_BATCH, dense,
+                                  dmap, table, kbuf, size, lbuf, pbuf, ebuf, record, edges, 0, *work.scratch(m))
+    index.word_commit(n_new)
+    space._local.commit(n_new)
+    space._parent.commit(n_new)
+    space._pevent.commit(n_new)
+    if record:
+        e_src.append(edges[:ne])
+    n_trans += m
+    if n_new and predicate is not None:
+        bad = np.flatnonzero(predicate(lbuf[size : size + n_new]))
+        if bad.size:
+            bad_chunks.append((size + bad).astype(np.int32))
+            found = True
+    return n_trans, found
+
+
 def expand_csr(indptr, items, values):
     """For each value v, the range ``items[indptr[v]:indptr[v+1]]`` (concatenated)."""
     st = indptr[values]
@@ -643,12 +750,32 @@ class ReverseGraph:
     packed edges directly, and they are sorted in place (``consume=True``
     hands the array over: the space keeps no edges afterwards), so building
     the lists needs 4 bytes an edge beyond them.  Each list is sorted and may
-    repeat a predecessor reached by two events.  ``events`` restricts the
+    repeat a predecessor reached by two events.  After a search by the
+    compiled kernels, ``consume=True`` places the recorded chunks by a
+    counting sort instead (:func:`verifier.explicit.kernel.place_sources`),
+    and each list is in recording order: the same sets, so the same backward
+    search.  ``events`` restricts the
     graph to the edges labelled with those global event indices.
     """
 
     def __init__(self, space: "StateSpace", events: Sequence[int] | None = None, *, consume: bool = False):
         n = space.n_states
+        self.n_states = n
+        if consume and events is None and space.kernel is not None and space._reverse_chunks is not None:
+            # the compiled path: a counting sort by target over the recorded chunks, each released once
+            # placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the lists then
+            # keep the recording order, not sorted
+            kern = space.kernel
+            chunks = space.take_reverse_chunks()
+            counts = np.zeros(n + 1, np.int64)
+            for c in chunks:
+                kern.count_targets(c, counts)
+            self.indptr = np.cumsum(counts)
+            fill = self.indptr[:-1].copy()
+            self.preds = np.empty(int(self.indptr[-1]), np.int32)
+            while chunks:
+                kern.place_sources(chunks.pop(0), fill, self.preds)
+            return
         if space.reverse_edges is not None and events is None:
             packed = space.reverse_edges
             if consume:
@@ -675,7 +802,6 @@ class ReverseGraph:
         packed &= 0xFFFFFFFF
         self.preds = packed.astype(np.int32)
         del packed
-        self.n_states = n
 
     def predecessors(self, states: np.ndarray) -> np.ndarray:
         return expand_csr(self.indptr, self.preds, states)
