@@ -47,8 +47,23 @@ Idea
     and allowed events without a change of plan), ``blocking`` and
     ``unreachable`` (no goal reachable), ``invariant`` (the predicate false),
     ``cycle`` (the loop returns to the same state, battery included, with a
-    manager event and no goal) and ``stall`` (the plan's next controllable
-    event disabled by the claimed automaton).
+    manager event and no goal), ``stall`` (the plan's next controllable
+    event disabled by the claimed automaton) and, for a witness of
+    ``mission-reachable``, ``reached`` (the goal true at the end of a
+    realisable replay).
+
+Successors, memoised
+    :meth:`EnergySimulator.successors` (the certificate checker's and the
+    confirmation searches' step) splits a state's successors into what the
+    battery counter does not change -- the events the plants, supervisors
+    and manager allow (bit sets per automaton state, built once from
+    :meth:`Automaton.step`), the next automata and manager state, the
+    energy drop, the whereabouts, the phase ended -- memoised per (plan,
+    simulator state, whereabouts) (at most ``MOVES_MEMO`` entries), and
+    what it does: the monitor's filter (its levels memoised per plan and
+    whereabouts), the counter's arithmetic and the replanner's groups of
+    gauge readings.  A test holds it equal to :meth:`possible` and
+    :meth:`after` event by event.
 
 What is shared with the checker, what is not
     Shared: the automata (:meth:`Automaton.step`), the policy, mission and
@@ -81,18 +96,20 @@ from .plan_events import TaskKind, plan_tasks
 from .planner import Consumption, Resume, replan
 from .simulator import Confirmation, SimState, Simulator
 
-__all__ = ["EnergySimulator", "BatteryState", "plan_label", "where_label", "DEAD"]
+__all__ = ["EnergySimulator", "BatteryState", "plan_label", "where_label", "DEAD", "build_energy_simulator"]
 
 #: The counter of a dead battery (real charge below 0).
 DEAD = -1
 #: Float comparisons (as :mod:`verifier.mission.energy` documents them).
 _EPS = 1e-9
+#: Most entries of the memo of the battery-free successors (:meth:`EnergySimulator._moves`) before it is emptied.
+MOVES_MEMO = 1 << 14
 #: The whereabouts: ("launch",), ("on", t), ("end", t), ("home",).
 LAUNCH = ("launch",)
 HOME = ("home",)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class BatteryState:
     """One state of the replayed system: the simulator's state, the plan, whereabouts and battery counter."""
 
@@ -160,6 +177,13 @@ class EnergySimulator:
         self.follows = {m.name: m.follows_plan for m in base.policy.modes}
         self._sims: dict[tuple, Simulator] = {}
         self._decisions: dict[tuple, tuple] = {}
+        #: memo of :meth:`_moves` ((plan, manager and automata, whereabouts) -> the battery-free successors),
+        #: of :meth:`_thresholds` ((plan, whereabouts) -> monitor levels) and of the replanner's groups
+        self._moves_memo: dict[tuple, tuple] = {}
+        self._thresholds_memo: dict[tuple, tuple] = {}
+        self._groups_memo: dict[tuple, tuple] = {}
+        self._switch_memo: dict[tuple, bool] = {}
+        self._enabling_memo: tuple | None = None
         self.initial_order = tuple(order)
         self._sims[self.initial_order] = base
         if tuple(base.tasks) != tuple(plan_tasks(mission, self.initial_order)):
@@ -252,17 +276,32 @@ class EnergySimulator:
         """The counter's lower bound is below ``need`` (``a r < need``)."""
         return x.low < math.ceil(need / self.r - _EPS)
 
+    def _thresholds(self, order: tuple, where: tuple) -> tuple[int, int]:
+        """The monitor's two levels at ``where`` in plan ``order``: ``wrn_btr`` is forced below the first (the way
+        home + reserve + the largest leg + one level), ``ctr_btr`` allowed below the second (home + reserve).
+
+        A level ``L`` for an energy ``need`` is ``ceil(need / r)``: the lower bound ``a`` is below ``need`` (``a r <
+        need``) exactly when ``a < L``.  Memoised per ``(order, where)``.
+        """
+        key = (order, where)
+        hit = self._thresholds_memo.get(key)
+        if hit is None:
+            sim = self.sim(order)
+            c = self.consumption
+            home = self.home_energy(where, sim.tasks) * (1 + self.tol)
+            biggest = max((self._travel(t.start, t.end, t.payload) * (1 + self.tol) for t in sim.tasks), default=0.0)
+            hit = self._thresholds_memo[key] = (int(math.ceil((home + c.reserve + biggest + self.r) / self.r - _EPS)),
+                                                int(math.ceil((home + c.reserve) / self.r - _EPS)))
+        return hit
+
     def _monitor(self, x: BatteryState):
         """``(wrn_btr forced, ctr_btr allowed)`` at ``x`` (the battery monitor)."""
         sim = self.sim(x.order)
-        c = self.consumption
-        home = self.home_energy(x.where, sim.tasks) * (1 + self.tol)
-        biggest = max((self._travel(t.start, t.end, t.payload) * (1 + self.tol) for t in sim.tasks), default=0.0)
+        warn, critical = self._thresholds(x.order, x.where)
         i = sim.names.index("G_btr")
         nominal = sim.automata[i].states[x.sim.q[i]] == "N"
-        forced = nominal and sim.plant_enabled(x.sim.q, "wrn_btr") and self._level_below(
-            x, home + c.reserve + biggest + self.r)
-        return forced, self._level_below(x, home + c.reserve)
+        forced = nominal and sim.plant_enabled(x.sim.q, "wrn_btr") and x.low < warn
+        return forced, x.low < critical
 
     # -- states and steps ------------------------------------------------------------------------
 
@@ -339,19 +378,151 @@ class EnergySimulator:
         return st
 
     def successors(self, x: BatteryState, allowed: frozenset | None = None, *, same_plan: bool = False):
-        """Every ``(event, state)`` of the checked semantics (``allowed``: uncontrollable events admitted)."""
+        """Every ``(event, state)`` of the checked semantics (``allowed``: uncontrollable events admitted).
+
+        The same successors as :meth:`possible` and :meth:`after` give event by
+        event (a test holds the two equal), computed in two parts: what does
+        not depend on the battery counter (:meth:`_moves`: the events the
+        plants, supervisors and the manager allow, the automata's and the
+        manager's next state, the energy drop, the whereabouts, the phase
+        ended), memoised per plan, simulator state and whereabouts; then, per
+        state, the monitor's filter, the counter's arithmetic and the
+        replanner's groups of gauge readings (memoised per plan, phase and
+        readings).
+        """
         if x.dead or x.sim.goal is not None:
             return []
-        sim = self.sim(x.order)
+        moves, gauge = self._moves(x.order, x.sim, x.where)
+        forced = critical = False
+        if self.monitor:
+            warn, crit = self._thresholds(x.order, x.where)
+            forced, critical = gauge and x.low < warn, x.low < crit
         out = []
-        for e in sim.controllable + sim.uncontrollable:
-            if not sim.kind[e] and allowed is not None and e not in allowed:
+        for e, ctrl, tag, st, dmin, dmax, where, phase in moves:
+            if not ctrl and allowed is not None and e not in allowed:
                 continue
-            if not sim.kind[e] and sim.plant_enabled(x.sim.q, e) and not sim.enabled(x.sim.q, e):
-                raise ModelError(f"supervisor {', '.join(sim.disablers(x.sim.q, e))} disables uncontrollable '{e}'")
-            if self.possible(x, e) is None:
-                out.extend((e, y) for y in self.after(x, e) if not same_plan or y.order == x.order)
+            if tag is not None and tag[1]:  # a supervisor disables an uncontrollable event
+                raise tag[0]
+            if self.monitor and ((forced and e != "wrn_btr") or (e == "ctr_btr" and not critical)):
+                continue
+            if tag is not None:  # the step fails
+                raise tag[0]
+            a, b = x.low - dmax, x.high - dmin
+            if a < 0:
+                out.append((e, BatteryState(st, x.order, where, DEAD, DEAD)))
+            if b < 0:
+                continue
+            a = max(a, 0)
+            if phase is None:
+                out.append((e, BatteryState(st, x.order, where, a, b)))
+                continue
+            groups = self._groups(x.order, phase, a, b)
+            for order, _g1, _g2 in groups:
+                self._check_switch(st, x.order, order)
+            out.extend((e, BatteryState(st, order, where, g1, g2)) for order, g1, g2 in groups
+                       if not same_plan or order == x.order)
         return out
+
+    def _moves(self, order: tuple, st: SimState, where: tuple) -> tuple:
+        """``(moves, gauge)``: the battery-free part of the successors of a live state (memoised).
+
+        ``moves``: per event, in the simulator's order (controllable first),
+        that :meth:`possible` admits but for the battery monitor,
+        ``(event, controllable, error, next SimState, least drop, greatest
+        drop, next whereabouts, phase ended where the replanner is asked or
+        None)``; ``error`` is ``(exception, before the monitor)``, what
+        :meth:`successors` raises when it reaches that event (an uncontrollable
+        event a supervisor disables: whatever the monitor says; a step that
+        fails: if the monitor admits the event), else None.  ``gauge``: ``wrn_btr`` may be forced here
+        (``G_btr`` nominal and ``wrn_btr`` possible in the plants).
+        """
+        key = (order, st, where)
+        memo = self._moves_memo
+        hit = memo.get(key)
+        if hit is not None:
+            return hit
+        if len(memo) >= MOVES_MEMO:  # bounded: a checker that visits the states part by part needs one entry
+            memo.clear()
+        sim = self.sim(order)
+        x = BatteryState(st, order, where, 0, 0)  # the battery is not read below
+        q = st.q
+        events, tables, n_plants = self._enabling()
+        on = plant_on = -1
+        for i, row in enumerate(tables):
+            on &= row[q[i]]
+            if i + 1 == n_plants:
+                plant_on = on
+        moves = []
+        for e, ctrl, bit in events:
+            if ctrl:
+                if not on & bit or sim.level(st, e) is not Level.SELECT:
+                    continue
+            elif not plant_on & bit:
+                continue
+            elif not on & bit:
+                err = ModelError(f"supervisor {', '.join(sim.disablers(q, e))} disables uncontrollable '{e}'")
+                moves.append((e, ctrl, (err, True), None, 0, 0, None, None))
+                continue
+            try:
+                energy, nw, phase = self.charge(x, e)
+                ns = sim.step(st, e)
+            except ModelError as exc:
+                moves.append((e, ctrl, (exc, False), None, 0, 0, None, None))
+                continue
+            dmin, dmax = self.drop(energy) if energy > 0 else (0, 0)
+            asked = phase if self.replanning and phase is not None and ns.goal is None and self.follows[ns.mode] \
+                else None
+            moves.append((e, ctrl, None, ns, dmin, dmax, nw, asked))
+        gauge = False
+        if self.monitor:
+            i = sim.names.index("G_btr")
+            gauge = sim.automata[i].states[q[i]] == "N" and sim.plant_enabled(q, "wrn_btr")
+        hit = memo[key] = (tuple(moves), gauge)
+        return hit
+
+    def _enabling(self) -> tuple:
+        """``(events, tables, n_plants)``: per event of the simulator, in its order, ``(name, controllable,
+        bit)``; per automaton (plants first, as the simulator orders them) and state the bits of the events it
+        does not forbid there (those it defines, and every event outside its alphabet), from
+        :meth:`Automaton.step` (built once: every plan's simulator has the base one's automata)."""
+        if self._enabling_memo is None:
+            base = self.base
+            order = base.controllable + base.uncontrollable
+            bit = {e: 1 << k for k, e in enumerate(order)}
+            full = (1 << len(order)) - 1
+            tables = []
+            for a in base.automata:
+                alphabet = [e.name for e in a.events if e.name in bit]
+                outside = full & ~sum(bit[e] for e in alphabet)
+                tables.append(tuple(outside | sum(bit[e] for e in alphabet if a.step(s, e) is not None)
+                                    for s in range(len(a.states))))
+            self._enabling_memo = (tuple((e, base.kind[e], bit[e]) for e in order), tuple(tables), base.n_plants)
+        return self._enabling_memo
+
+    def _groups(self, order: tuple, phase: int, a: int, b: int) -> tuple:
+        """The replanner's answers for the gauge readings ``a..min(b, top)``: ``(plan, low, high)`` per run of
+        consecutive readings with the same answer, the battery tightened to the cells read (memoised)."""
+        key = (order, phase, a, b)
+        hit = self._groups_memo.get(key)
+        if hit is None:
+            groups: list[list] = []
+            for g in range(a, min(b, self.top) + 1):
+                new = self.decision(order, phase, g)
+                if groups and groups[-1][0] == new:
+                    groups[-1][2] = g
+                else:
+                    groups.append([new, g, g])
+            hit = self._groups_memo[key] = tuple((new, g1, min(b, g2 + 1)) for new, g1, g2 in groups)
+        return hit
+
+    def _check_switch(self, st: SimState, old: tuple, new: tuple) -> None:
+        """:meth:`_switch`'s refusal, memoised per plans and cursor (it reads nothing else)."""
+        if new == old:
+            return
+        key = (old, new, st.cursor)
+        if key not in self._switch_memo:
+            self._switch(st, old, new)
+            self._switch_memo[key] = True
 
     def search(self, start: BatteryState, goal, allowed: frozenset | None, *, same_plan: bool = False,
                max_states: int = 200_000):
@@ -531,6 +702,14 @@ class EnergySimulator:
                     return Confirmation(False, f"not confirmed: more than {max_states:,} states to search")
                 return Confirmation(not r, "confirmed: the plan chosen cannot be flown to its end" if not r
                                     else "the plan chosen can be flown to its end")
+            if kind == "reached":  # a witness: the goal true at its end (the steps replayed, realisable)
+                text = claim.get("goal")
+                if not text:
+                    return Confirmation(False, "the claim names no goal")
+                if not _holds(self, text, final):
+                    return Confirmation(False, f"the goal '{text}' is false at the end of the witness")
+                return Confirmation(True, f"confirmed: the witness reaches the goal '{text}'"
+                                          + (" (with the battery exhausted)" if final.dead else ""))
             if kind in ("blocking", "unreachable"):
                 text = claim.get("goal")
                 if not text:
@@ -554,6 +733,31 @@ class EnergySimulator:
         except ModelError as exc:
             return Confirmation(False, f"not confirmed: {exc}")
         return Confirmation(False, f"unknown claim '{kind}'")
+
+
+def build_energy_simulator(model_path, policy_path, mission_path, consumption_path, *, battery: float,
+                           resolution: float | None = None, tolerance: float | None = None, margin: str = "nominal",
+                           replanning: bool = True, monitor: bool = False, order=None, nominal=None,
+                           environment: str | None = None) -> EnergySimulator:
+    """An :class:`EnergySimulator` from the files alone (the audit's replay of witnesses and counterexamples).
+
+    The base simulator is :func:`verifier.mission.simulator.build_simulator`'s
+    (the model's specifications as supervisors); ``resolution`` and
+    ``tolerance`` default to the consumption file's ``[energy]`` table
+    (:func:`verifier.mission.energy.load_energy`, which only reads the file).
+    """
+    from ..formats.mission import read_mission
+    from .energy import load_energy
+    from .planner import plan
+    from .simulator import DEFAULT_NOMINAL, build_simulator
+
+    mission = read_mission(mission_path)
+    order = tuple(order) if order else tuple(plan(mission).order)
+    base = build_simulator(model_path, policy_path, mission_path, order=order,
+                           nominal=DEFAULT_NOMINAL if nominal is None else tuple(nominal), environment=environment)
+    e = load_energy(consumption_path, battery=battery, resolution=resolution, tolerance=tolerance)
+    return EnergySimulator(base, mission, order, battery=e.battery, resolution=e.resolution, tolerance=e.tolerance,
+                           consumption=e.consumption, margin=margin, replanning=replanning, monitor=monitor)
 
 
 def _holds(es: EnergySimulator, text: str, x: BatteryState) -> bool:
