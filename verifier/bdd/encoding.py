@@ -406,6 +406,14 @@ class Encoding:
         s2 = _cudd.and_exists(s, ev.identity, ev.xs)
         return _cudd.and_exists(s2, ev.relation, ev.ys)
 
+    def and_exists(self, f, g, names):
+        """``exists names. f & g`` in one relational product (CUDD's ``Cudd_bddAndAbstract``).
+
+        With ``g`` the cube of a component's value and ``names`` its
+        variables, the cofactor of ``f`` by that value.
+        """
+        return _cudd.and_exists(f, g, names)
+
     def post(self, s, events=None):
         """Successors of ``s`` by every event (or by ``events``)."""
         out = self.false
