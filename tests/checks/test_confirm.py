@@ -44,7 +44,9 @@ def _escapable():
                                        marked=["0", "3"])]
 
 
-def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None):
+def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None, backward_states=0):
+    # the engine-free backward search (tests/checks/test_backward_settle.py) is off unless asked for
+    monkeypatch.setattr(runners, "BACKWARD_STATES", backward_states)
     monkeypatch.setattr(runners, "REPLAY_STATES", replay_states)
     monkeypatch.setattr(runners, "REPLAY_STATES_OWN", replay_states)
     if settle_states is not None:

@@ -74,6 +74,8 @@ def replay_budget(states: int, components: int) -> int:
 SETTLE_STATES = 50_000_000
 #: Seconds the BDD settlement may take when the check has no deadline of its own.
 SETTLE_SECONDS = 300.0
+#: states the backward search from the marked states may hold (Python tuples: about 200 bytes each)
+BACKWARD_STATES = 1_000_000
 #: Bound on CUDD's live nodes in the BDD settlement (None: from the memory left, as the BDD engine).
 SETTLE_NODES: int | None = None
 
@@ -116,6 +118,22 @@ def _explicit_settle(cex, components, conf, limits: Limits):
                               "reachable from its end (explicit search, beyond the replay checker's budget)")
 
 
+def _backward_settle(cex, components, conf, limits: Limits):
+    """The explicit backward search of :func:`verifier.model.coreach.reaches_marked` from the marked states."""
+    from ..model.coreach import reaches_marked
+    from ..model.trace import Confirmation
+
+    by_name = {a.name: a for a in components}
+    comps = [by_name[c] for c in cex.trace.components]
+    cap = BACKWARD_STATES if limits.max_states is None else min(BACKWARD_STATES, limits.max_states)
+    r = reaches_marked(comps, conf.final, max_states=cap, deadline=limits.deadline)
+    if r.reachable is None:
+        return Confirmation(False, r.reason, undecided=True)
+    if r.reachable:
+        return Confirmation(False, f"{r.reason} from the final state")
+    return Confirmation(True, f"confirmed: the trace replays; {r.reason}")
+
+
 def _bdd_settle(cex, components, conf, limits: Limits):
     """The BDD fixpoints of :func:`verifier.bdd.settle.marked_reachable` from the end state."""
     import time
@@ -152,6 +170,10 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     in that state can decide it, and a claim is never settled by the engine that made it
     (a bug of that search could both make and confirm it):
 
+    * the explicit backward search from the marked states of :mod:`verifier.model.coreach`
+      (no engine's code: it reads the transition tables), within :data:`SETTLE_STATES` and
+      the deadline; for every claimant, first (it ends at once where few states reach a
+      marked state, as on the blocking transfer lines);
     * the BDD fixpoints of :mod:`verifier.bdd.settle` (forward from the state and
       backward from the marked states, in alternation), within the check's deadline
       (at most :data:`SETTLE_SECONDS`), its memory guard and CUDD's node table
@@ -171,7 +193,9 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     from ..model.trace import Confirmation
 
     tried = []
-    settlers = [] if claimant == "bdd" else [_bdd_settle]
+    settlers = [_backward_settle]  # engine-free: may settle any engine's claim
+    if claimant != "bdd":
+        settlers.append(_bdd_settle)
     if claimant not in _EXPLICIT:
         settlers.append(_explicit_settle)
     for settle in settlers:
