@@ -38,10 +38,16 @@ def test_reaches_marked_equals_the_reference_coreachable_set(m):
 
 
 def test_a_bound_gives_undecided():
-    comps = _livelocked()
+    comps = _escapable()  # from 1 the marked state 3 is reachable
     assert reaches_marked(comps, [1], max_states=0).reachable is None
     r = reaches_marked(comps, [1], deadline=0.0)  # checked every 256 states: this search is too small to stop
-    assert r.reachable is False and r.states == 1
+    assert r.reachable is True
+
+
+def test_the_search_stays_among_the_local_states_reachable_from_the_state():
+    # from 1 the marked 0 is not even locally reachable: decided without a search
+    r = reaches_marked(_livelocked(), [1], max_states=0)
+    assert r.reachable is False and r.states == 0
 
 
 def _budgets(monkeypatch):
@@ -71,9 +77,11 @@ def test_the_backward_search_refutes_a_false_claim(monkeypatch):
 
 
 def test_beyond_its_bound_the_other_searches_are_asked(monkeypatch):
-    comps = _livelocked()
-    r = check_nonblocking(comps)
+    comps = _escapable()
+    trace = Trace(("A",), ("0",), (Step("a", ("1",)),))
+    cex = Counterexample("livelock", trace, message="livelock after 1 events (a false claim)")
     _budgets(monkeypatch)
     monkeypatch.setattr(runners, "BACKWARD_STATES", 0)
-    out = runners.confirm(CheckSpec("x", "nonblocking", "m.wmod"), replace(r, engine="bdd"), comps)
+    out = runners.confirm(CheckSpec("x", "nonblocking", "m.wmod"), Result(Verdict.FAIL, 4, 5, 0.0, cex, engine="bdd"),
+                          comps)
     assert out.verdict == "unknown" and "marked states to start the backward search" in out.result.reason

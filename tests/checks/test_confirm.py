@@ -44,9 +44,11 @@ def _escapable():
                                        marked=["0", "3"])]
 
 
-def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None, backward_states=0):
-    # the engine-free backward search (tests/checks/test_backward_settle.py) is off unless asked for
-    monkeypatch.setattr(runners, "BACKWARD_STATES", backward_states)
+def _budgets(monkeypatch, replay_states=1, settle_states=None, settle_nodes=None):
+    # the engine-free backward search (tests/checks/test_backward_settle.py) is off: these test the others
+    from verifier.model import coreach
+
+    monkeypatch.setattr(coreach, "reaches_marked", lambda *a, **k: coreach.Coreach(None, 0, "off in this test"))
     monkeypatch.setattr(runners, "REPLAY_STATES", replay_states)
     monkeypatch.setattr(runners, "REPLAY_STATES_OWN", replay_states)
     if settle_states is not None:

@@ -6,10 +6,19 @@ Symbolic fixpoints over the encoding of :mod:`verifier.bdd.encoding` (CUDD
 through ``dd.cudd``), as in McMillan's symbolic model checking and the BDD
 engines of Supremica and CIF:
 
-* the reachable states are computed by *chaining* (:func:`chain`: each
-  event's image applied to the set grown so far, events in causal order),
-  which needs far fewer iterations than breadth-first search (agv: 22 sweeps
-  instead of 181 layers);
+* the reachable and coreachable states are computed by *saturation*
+  (:func:`saturate`; Ciardo, Luettgen and Siminiceanu 2001): the components
+  are levels in variable order, an event belongs to the highest level it
+  touches, and the cofactors of a set below a level are closed under the
+  events of the lower levels before the events of that level fire, memoised
+  by BDD node.  On pipelines, where chaining needs a sweep per stage a token
+  crosses, this is 15-50 times faster (``tline_20``: 10 s instead of 150 s
+  forward, 1.3 s instead of 64 s backward; dining philosophers of 20:
+  0.6 s and 0.8 s instead of 20 s and 33 s).  *Chaining* (:func:`chain`:
+  each event's image applied to the set grown so far, events in causal
+  order; Roig, Cortadella and Pastor 1995) and breadth-first search
+  (:func:`bfs`) compute the same sets and stay available (``fixpoint=``);
+  the property tests compare the three;
 * evidence comes from breadth-first *layers*, computed only when the fixpoint
   says a bad set ``Bad`` is reachable, and only up to the first layer ``d``
   that meets it: pick a state of ``layer_d & Bad``, then for ``i = d .. 1`` an
@@ -45,10 +54,17 @@ node) ends the run too: all give UNKNOWN with the reason, never FAIL.
 
 Limitations
 -----------
-No dynamic reordering by default (see :mod:`verifier.bdd.encoding`) and no
-saturation (Ciardo): on pipelines such as the transfer lines chaining needs
-a number of sweeps that grows with the line (about ``6N`` for ``tline_N``).
-A counterexample deep in a huge state space costs one BFS layer per step.
+No dynamic reordering by default (see :mod:`verifier.bdd.encoding`).
+Saturation here fires each event by one CUDD relational product on a
+cofactor (a function of the levels at and below the event's top), not by
+Ciardo's level-by-level recursive firing, which needs the relation split by
+level (the relations are partitioned by event); the memo holds every
+saturated cofactor until the fixpoint ends (peak nodes 2-3 times
+chaining's on the transfer lines).  With ``stop_early`` (``until``) the
+saturated set is computed whole: saturation has no intermediate global set
+to stop at, and the counts are then complete.  A counterexample deep in a
+huge state space costs one BFS layer per step (dining philosophers of 20:
+20 layers, about 7 s of the run).
 """
 
 from __future__ import annotations
@@ -526,8 +542,9 @@ def _with(r: Result, cex=None, reason=None, **details) -> Result:
 def _safety(enc, run, bounds, bad, make_cex, count_key):
     """Reachability of ``bad``: PASS at the fixpoint, FAIL with a shortest trace.
 
-    The fixpoint is computed by chaining (with ``stop_early``: up to the first
-    sweep that meets ``bad``, counts partial); then, when ``bad`` is
+    The fixpoint is computed by :func:`least_fixpoint` (with ``stop_early``
+    under chaining or BFS: up to the first iteration that meets ``bad``, counts
+    partial; saturation computes the whole set); then, when ``bad`` is
     reachable, breadth-first layers up to the first that meets it give the
     shortest trace.
     """

@@ -75,7 +75,7 @@ SETTLE_STATES = 50_000_000
 #: Seconds the BDD settlement may take when the check has no deadline of its own.
 SETTLE_SECONDS = 300.0
 #: states the backward search from the marked states may hold (Python tuples: about 200 bytes each)
-BACKWARD_STATES = 1_000_000
+BACKWARD_STATES = 200_000
 #: Bound on CUDD's live nodes in the BDD settlement (None: from the memory left, as the BDD engine).
 SETTLE_NODES: int | None = None
 
@@ -166,18 +166,18 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
 
     The trace itself was replayed by :func:`verifier.model.trace.check_counterexample`
     (event by event on the original automata); what is left is "no marked state is
-    reachable from the end state".  Two searches on the same original automata started
-    in that state can decide it, and a claim is never settled by the engine that made it
+    reachable from the end state".  Three searches on the same original automata, started
+    in that state or from the marked states can decide it, and a claim is never settled by the engine that made it
     (a bug of that search could both make and confirm it):
 
-    * the explicit backward search from the marked states of :mod:`verifier.model.coreach`
-      (no engine's code: it reads the transition tables), within :data:`SETTLE_STATES` and
-      the deadline; for every claimant, first (it ends at once where few states reach a
-      marked state, as on the blocking transfer lines);
     * the BDD fixpoints of :mod:`verifier.bdd.settle` (forward from the state and
       backward from the marked states, in alternation), within the check's deadline
       (at most :data:`SETTLE_SECONDS`), its memory guard and CUDD's node table
       (:data:`SETTLE_NODES`); not for the BDD engine's own claims;
+    * the explicit backward search from the marked states of :mod:`verifier.model.coreach`
+      (no engine's code: it reads the transition tables), within :data:`BACKWARD_STATES`
+      and the deadline, for every claimant (it ends at once where few states reach a
+      marked state, as on ``tline_2_block`` at ``N = 20``: two states);
     * the explicit engine's breadth-first search from the state, within
       :data:`SETTLE_STATES`, the deadline and the memory guard; not for the explicit
       engines' own claims (:func:`claimant`).
@@ -193,9 +193,8 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     from ..model.trace import Confirmation
 
     tried = []
-    settlers = [_backward_settle]  # engine-free: may settle any engine's claim
-    if claimant != "bdd":
-        settlers.append(_bdd_settle)
+    settlers = [] if claimant == "bdd" else [_bdd_settle]
+    settlers.append(_backward_settle)  # engine-free: may settle any engine's claim
     if claimant not in _EXPLICIT:
         settlers.append(_explicit_settle)
     for settle in settlers:

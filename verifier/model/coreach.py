@@ -13,6 +13,14 @@ transitions, and ``s`` reaches a marked state exactly when it is among them.
 When the coreachable set is small (the blocking transfer lines: two states)
 the search ends at once, whatever the size of the forward closure.
 
+The search is confined to ``Omega``, the product over the components of
+the local states each reaches from its own state in ``s`` alone (ignoring
+synchronisation): every state on a path from ``s`` lies in ``Omega``, so
+``s`` reaches a marked state iff it lies in the backward closure, inside
+``Omega``, of the marked states of ``Omega`` -- and that closure can be far
+smaller than the whole coreachable set (``tline_1_block`` at ``N = 20``:
+2,097,152 states reach a marked one, most of them unreachable from ``s``).
+
 The predecessors of a product state ``t`` by an event ``e`` are the states
 that agree with ``t`` outside the participants of ``e`` and, on every
 participant ``c``, are in a local state ``q`` with ``delta_c(q, e) = t_c``
@@ -70,15 +78,29 @@ class Coreach:
     reason: str
 
 
-def _inverse(a: Automaton) -> list[dict[int, tuple[int, ...]]]:
-    """Per event column of ``a``: target -> the sources that reach it by that event."""
+def _local_reach(a: Automaton, q0: int) -> set[int]:
+    """The states of ``a`` alone reachable from ``q0`` (every event allowed)."""
+    seen = {q0}
+    stack = [q0]
+    while stack:
+        q = stack.pop()
+        for t in a.delta[q].tolist():
+            if t >= 0 and t not in seen:
+                seen.add(t)
+                stack.append(t)
+    return seen
+
+
+def _inverse(a: Automaton, keep: set[int]) -> list[dict[int, tuple[int, ...]]]:
+    """Per event column of ``a``: target -> the sources in ``keep`` that reach it by that event."""
     out = []
     for j in range(a.n_events):
         col = a.delta[:, j]
         src = np.flatnonzero(col >= 0)
         inv: dict[int, list[int]] = {}
         for q, t in zip(src.tolist(), col[src].tolist()):
-            inv.setdefault(t, []).append(q)
+            if q in keep and t in keep:
+                inv.setdefault(t, []).append(q)
         out.append({t: tuple(qs) for t, qs in inv.items()})
     return out
 
@@ -108,13 +130,14 @@ def reaches_marked(components: Sequence[Automaton], state: Sequence[int], *, max
     """
     comps = list(components)
     target = tuple(int(q) for q in state)
-    marked_local = [np.flatnonzero(a.marked).tolist() for a in comps]
+    local = [_local_reach(a, q) for a, q in zip(comps, target)]
+    marked_local = [[q for q in np.flatnonzero(a.marked).tolist() if q in ok] for a, ok in zip(comps, local)]
     n_marked = math.prod(len(m) for m in marked_local)
     if n_marked > max_states:
         return Coreach(None, 0, f"more than {max_states:,} marked states to start the backward search from")
     events: dict[str, list[tuple[int, dict]]] = {}
     for c, a in enumerate(comps):
-        inv = _inverse(a)
+        inv = _inverse(a, local[c])
         for j, name in enumerate(a.event_names):
             events.setdefault(name, []).append((c, inv[j]))
     moves = list(events.values())
