@@ -139,3 +139,8 @@ def test_an_unknown_strategy_is_refused():
     enc = Encoding(_ring(3))
     with pytest.raises(ValueError, match="unknown fixpoint strategy 'dfs'"):
         Run(enc, Bounds(), fixpoint="dfs")
+
+
+def test_the_deadline_covers_building_the_relations():
+    r = bdd_check(Problem("nonblocking", _ring(30)), Bounds(timeout=1e-9))
+    assert r.verdict is Verdict.UNKNOWN and "building the transition relations" in r.reason

@@ -274,10 +274,14 @@ class Encoding:
     memory_estimate : int, optional
         Bytes CUDD sizes its tables and caches for (default: 64 bytes a state of the
         product space, between 32 MiB and 1 GiB).
+    check : callable, optional
+        Called before each event's relation is built; it may raise to stop the
+        construction (the engine's deadline and memory guard: building the relations of
+        thousands of events can take longer than the fixpoints).
     """
 
     def __init__(self, components: Sequence[Automaton], *, order="force", reordering: bool = False,
-                 memory_estimate: int | None = None):
+                 memory_estimate: int | None = None, check=None):
         self.components = tuple(components)
         comps = self.components
         self.order = list(order) if not isinstance(order, str) else variable_order(comps, order)
@@ -315,6 +319,8 @@ class Encoding:
                 kinds.setdefault(e.name, e)
         self.events = []
         for ev, parts in event_participants(comps).items():
+            if check is not None:
+                check()
             self.events.append(self._relation(kinds[ev], parts))
         self.event_index = {r.name: i for i, r in enumerate(self.events)}
         self.causal = causal_order(comps, [r for r in self.events if not r.never])

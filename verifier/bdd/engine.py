@@ -99,13 +99,13 @@ class Run:
     """The bounds of one run, checked between image computations."""
 
     def __init__(self, enc: Encoding, bounds: Bounds, progress=None, max_nodes: int | None = None,
-                 fixpoint: str = "saturation"):
+                 fixpoint: str = "saturation", limits=None):
         if fixpoint not in FIXPOINTS:
             raise ValueError(f"unknown fixpoint strategy '{fixpoint}' (known: {', '.join(FIXPOINTS)})")
         self.enc = enc
         self.fixpoint = fixpoint
         self.bounds = bounds
-        self.limits = bounds.limits()
+        self.limits = bounds.limits() if limits is None else limits
         self.progress = progress
         self.t0 = time.monotonic()
         if max_nodes is None:
@@ -692,8 +692,17 @@ def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Pr
     t0 = time.monotonic()
     enc = None
     try:
-        enc = Encoding(problem.components, order=order, reordering=reordering)
-        run = Run(enc, bounds, progress, max_nodes, fixpoint=fixpoint)
+        limits = bounds.limits()  # the deadline covers building the encoding too
+
+        def guard():
+            if limits.deadline is not None and time.monotonic() > limits.deadline:
+                raise Stopped("time limit reached (building the transition relations)")
+            why = limits.exceeded(0)
+            if why:
+                raise Stopped(why)
+
+        enc = Encoding(problem.components, order=order, reordering=reordering, check=guard)
+        run = Run(enc, bounds, progress, max_nodes, fixpoint=fixpoint, limits=limits)
         k = problem.kind
         if k is ProblemKind.NONBLOCKING:
             r = _nonblocking(enc, run, bounds)
