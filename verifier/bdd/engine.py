@@ -333,6 +333,10 @@ def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events
     finally:
         if need > limit:
             sys.setrecursionlimit(limit)
+        # sat and split refer to each other (a reference cycle holding the memo's BDDs until the
+        # garbage collector runs, perhaps after the manager): break it now
+        memo.clear()
+        sat = split = None  # noqa: F841
     run.layer(phase, out, images, out)
     return out, images, True
 
