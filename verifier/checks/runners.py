@@ -37,7 +37,7 @@ from ..result import Result, Verdict
 from .engines import solve
 from .outcome import Context, Outcome
 
-__all__ = ["RUNNERS", "engine_of", "limits_of", "confirm", "claimant", "replay_budget"]
+__all__ = ["RUNNERS", "engine_of", "limits_of", "confirm", "confirm_claim", "claimant", "claimant_of", "replay_budget"]
 
 
 def limits_of(spec: CheckSpec, ctx: Context) -> Limits:
@@ -74,24 +74,31 @@ def replay_budget(states: int, components: int) -> int:
 SETTLE_STATES = 50_000_000
 #: Seconds the BDD settlement may take when the check has no deadline of its own.
 SETTLE_SECONDS = 300.0
-#: states the backward search from the marked states may hold (Python tuples: about 200 bytes each)
-BACKWARD_STATES = 200_000
 #: Bound on CUDD's live nodes in the BDD settlement (None: from the memory left, as the BDD engine).
 SETTLE_NODES: int | None = None
+
+#: States the explicit meet-in-the-middle search (:mod:`verifier.model.meet`) may hold, for up to
+#: :data:`REPLAY_WIDTH` components (scaled down beyond, as :func:`replay_budget`: Python tuples).
+MEET_STATES = 2_000_000
 
 #: Engines whose livelock search is the explicit engine's code (their claims are never settled by it).
 _EXPLICIT = ("explicit", "partitioned")
 
 
-def claimant(result: Result) -> str:
-    """The engine whose search made ``result``'s claim.
+def claimant_of(engine: str | None, delegated: str | None = None) -> str:
+    """The engine whose search made a claim, from a result's (or a certificate's) ``engine`` and ``delegated``.
 
-    The result's ``engine``, but ``explicit`` for a livelock the SAT engine delegated to
-    the explicit engine (``delegated``) and for a result that names no engine."""
-    engine = result.engine or "explicit"
-    if engine == "sat" and result.delegated and "explicit" in result.delegated:
+    ``engine``, but ``explicit`` for a livelock the SAT engine delegated to the explicit
+    engine and for a claim that names no engine."""
+    engine = engine or "explicit"
+    if engine == "sat" and delegated and "explicit" in delegated:
         return "explicit"
     return engine
+
+
+def claimant(result: Result) -> str:
+    """The engine whose search made ``result``'s claim (:func:`claimant_of` its engine and delegation)."""
+    return claimant_of(result.engine, result.delegated)
 
 
 def _explicit_settle(cex, components, conf, limits: Limits):
@@ -116,22 +123,6 @@ def _explicit_settle(cex, components, conf, limits: Limits):
         return Confirmation(False, f"the explicit search from it stopped: {space.stop_reason}", undecided=True)
     return Confirmation(True, f"confirmed: the trace replays; no marked state among the {space.n_states:,} states "
                               "reachable from its end (explicit search, beyond the replay checker's budget)")
-
-
-def _backward_settle(cex, components, conf, limits: Limits):
-    """The explicit backward search of :func:`verifier.model.coreach.reaches_marked` from the marked states."""
-    from ..model.coreach import reaches_marked
-    from ..model.trace import Confirmation
-
-    by_name = {a.name: a for a in components}
-    comps = [by_name[c] for c in cex.trace.components]
-    cap = BACKWARD_STATES if limits.max_states is None else min(BACKWARD_STATES, limits.max_states)
-    r = reaches_marked(comps, conf.final, max_states=cap, deadline=limits.deadline)
-    if r.reachable is None:
-        return Confirmation(False, r.reason, undecided=True)
-    if r.reachable:
-        return Confirmation(False, f"{r.reason} from the final state")
-    return Confirmation(True, f"confirmed: the trace replays; {r.reason}")
 
 
 def _bdd_settle(cex, components, conf, limits: Limits):
@@ -161,23 +152,51 @@ def _bdd_settle(cex, components, conf, limits: Limits):
                               "replay checker's budget)")
 
 
+def _meet_settle(cex, components, conf, limits: Limits):
+    """The explicit forward/backward search of :func:`verifier.model.meet.marked_reachable_local` from the end
+    state (subsystems around the unmarked components first, then the whole product)."""
+    import time
+
+    from ..model.meet import marked_reachable_local
+    from ..model.trace import Confirmation
+
+    by_name = {a.name: a for a in components}
+    comps = [by_name[c] for c in cex.trace.components]
+    deadline = time.monotonic() + SETTLE_SECONDS
+    if limits.deadline is not None:
+        deadline = min(deadline, limits.deadline)
+    cap = replay_budget(MEET_STATES, len(comps))
+    if limits.max_states is not None:
+        cap = min(cap, limits.max_states)
+    m = marked_reachable_local(comps, conf.final, max_states=cap, deadline=deadline, limits=limits)
+    if m.reachable is None:
+        return Confirmation(False, m.reason, undecided=True)
+    if m.reachable:
+        return Confirmation(False, f"{m.reason} from the final state (explicit meet-in-the-middle search)")
+    return Confirmation(True, f"confirmed: the trace replays; {m.reason} from its end (explicit meet-in-the-middle "
+                              "search, beyond the replay checker's budget)")
+
+
 def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     """Settle a livelock claim the reference checker could not search to the end.
 
     The trace itself was replayed by :func:`verifier.model.trace.check_counterexample`
     (event by event on the original automata); what is left is "no marked state is
-    reachable from the end state".  Three searches on the same original automata, started
-    in that state or from the marked states can decide it, and a claim is never settled by the engine that made it
+    reachable from the end state".  Two searches on the same original automata started
+    in that state can decide it, and a claim is never settled by the engine that made it
     (a bug of that search could both make and confirm it):
 
     * the BDD fixpoints of :mod:`verifier.bdd.settle` (forward from the state and
       backward from the marked states, in alternation), within the check's deadline
       (at most :data:`SETTLE_SECONDS`), its memory guard and CUDD's node table
       (:data:`SETTLE_NODES`); not for the BDD engine's own claims;
-    * the explicit backward search from the marked states of :mod:`verifier.model.coreach`
-      (no engine's code: it reads the transition tables), within :data:`BACKWARD_STATES`
-      and the deadline, for every claimant (it ends at once where few states reach a
-      marked state, as on ``tline_2_block`` at ``N = 20``: two states);
+    * the explicit meet-in-the-middle search of :mod:`verifier.model.meet` (forward
+      from the state and backward from the marked states, one layer each in turn, on
+      the automata alone: no code of the BDD or the explicit engine; first on
+      subsystems around the components unmarked at the end, which over-approximate
+      the product and so may confirm a claim, never refute it), within
+      :data:`MEET_STATES` scaled by the width, the deadline and the memory guard; for
+      every claimant;
     * the explicit engine's breadth-first search from the state, within
       :data:`SETTLE_STATES`, the deadline and the memory guard; not for the explicit
       engines' own claims (:func:`claimant`).
@@ -185,16 +204,17 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
     The BDD search comes first: its cost does not grow with the number of states
     reachable from the end (``tline_2_block`` at ``N = 20``: the backward fixpoint holds
     two states and ends in a fraction of a second, where the explicit search cannot
-    end); the explicit search is the fallback when it stops at a bound or is not
-    available.  Each decides alone: a refutation by either is an internal error of the
-    claim, a confirmation by either confirms.  What neither decides is still undecided,
-    and the check is ``unknown``.
+    end).  For the BDD engine's own claims the meet-in-the-middle search takes its
+    place: on the blocking lines its backward side is as small as the BDD one.  Each
+    decides alone: a refutation by any is an internal error of the claim, a
+    confirmation by any confirms.  What none decides is still undecided, and the
+    check is ``unknown``.
     """
     from ..model.trace import Confirmation
 
     tried = []
     settlers = [] if claimant == "bdd" else [_bdd_settle]
-    settlers.append(_backward_settle)  # engine-free: may settle any engine's claim
+    settlers.append(_meet_settle)
     if claimant not in _EXPLICIT:
         settlers.append(_explicit_settle)
     for settle in settlers:
@@ -202,9 +222,30 @@ def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):
         if not c.undecided:
             return c
         tried.append(c.message)
-    if not tried:  # pragma: no cover - no engine is both explicit and BDD
-        tried.append("no independent search")
     return Confirmation(False, "; ".join([conf.message, *tried]), undecided=True)
+
+
+def confirm_claim(cex, components, who: str, *, predicate=None, limits: Limits | None = None):
+    """Replay ``cex`` on ``components`` and settle its claim, as a check run does.
+
+    The reference checker of :mod:`verifier.model.trace` replays the trace and searches
+    from a livelock's end within :func:`replay_budget`; a livelock it could not search to
+    the end is settled by a search other than the claimant engine ``who``
+    (:func:`claimant_of`; :func:`_settle_livelock`).  Used by :func:`confirm` and by the
+    certificate audit (:func:`verifier.checks.certify.audit`), so both judge a claim alike.
+
+    Returns
+    -------
+    verifier.model.trace.Confirmation
+        ``undecided`` when no search could decide the claim within ``limits``.
+    """
+    conf = check_counterexample(cex, components, predicate=predicate,
+                                max_states=replay_budget(REPLAY_STATES_OWN if who in _EXPLICIT else REPLAY_STATES,
+                                                         len(cex.trace.components)),
+                                deadline=None if limits is None else limits.deadline)
+    if conf.undecided:
+        conf = _settle_livelock(cex, components, conf, limits or Limits(), who)
+    return conf
 
 
 def confirm(spec, result: Result, components, predicate=None, extra=None, limits: Limits | None = None) -> Outcome:
@@ -215,13 +256,7 @@ def confirm(spec, result: Result, components, predicate=None, extra=None, limits
     extra = extra or {}
     if result.counterexample is None:
         return Outcome(spec, result, extra=extra)
-    who = claimant(result)
-    conf = check_counterexample(result.counterexample, components, predicate=predicate,
-                                max_states=replay_budget(REPLAY_STATES_OWN if who in _EXPLICIT else REPLAY_STATES,
-                                                         len(result.counterexample.trace.components)),
-                                deadline=None if limits is None else limits.deadline)
-    if conf.undecided:
-        conf = _settle_livelock(result.counterexample, components, conf, limits or Limits(), who)
+    conf = confirm_claim(result.counterexample, components, claimant(result), predicate=predicate, limits=limits)
     if conf.undecided:  # evidence that cannot be checked is no verdict
         return Outcome(spec, replace(result, verdict=Verdict.UNKNOWN, counterexample=None,
                                      reason=f"the engine found a {result.counterexample.kind}, but its claim could "
