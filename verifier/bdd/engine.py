@@ -6,10 +6,19 @@ Symbolic fixpoints over the encoding of :mod:`verifier.bdd.encoding` (CUDD
 through ``dd.cudd``), as in McMillan's symbolic model checking and the BDD
 engines of Supremica and CIF:
 
-* the reachable states are computed by *chaining* (:func:`chain`: each
-  event's image applied to the set grown so far, events in causal order),
-  which needs far fewer iterations than breadth-first search (agv: 22 sweeps
-  instead of 181 layers);
+* the reachable and coreachable states are computed by *saturation*
+  (:func:`saturate`; Ciardo, Luettgen and Siminiceanu 2001): the components
+  are levels in variable order, an event belongs to the highest level it
+  touches, and the cofactors of a set below a level are closed under the
+  events of the lower levels before the events of that level fire, memoised
+  by BDD node.  On pipelines, where chaining needs a sweep per stage a token
+  crosses, this is 15-50 times faster (``tline_20``: 10 s instead of 150 s
+  forward, 1.3 s instead of 64 s backward; dining philosophers of 20:
+  0.6 s and 0.8 s instead of 20 s and 33 s).  *Chaining* (:func:`chain`:
+  each event's image applied to the set grown so far, events in causal
+  order; Roig, Cortadella and Pastor 1995) and breadth-first search
+  (:func:`bfs`) compute the same sets and stay available (``fixpoint=``);
+  the property tests compare the three;
 * evidence comes from breadth-first *layers*, computed only when the fixpoint
   says a bad set ``Bad`` is reachable, and only up to the first layer ``d``
   that meets it: pick a state of ``layer_d & Bad``, then for ``i = d .. 1`` an
@@ -45,10 +54,17 @@ node) ends the run too: all give UNKNOWN with the reason, never FAIL.
 
 Limitations
 -----------
-No dynamic reordering by default (see :mod:`verifier.bdd.encoding`) and no
-saturation (Ciardo): on pipelines such as the transfer lines chaining needs
-a number of sweeps that grows with the line (about ``6N`` for ``tline_N``).
-A counterexample deep in a huge state space costs one BFS layer per step.
+No dynamic reordering by default (see :mod:`verifier.bdd.encoding`).
+Saturation here fires each event by one CUDD relational product on a
+cofactor (a function of the levels at and below the event's top), not by
+Ciardo's level-by-level recursive firing, which needs the relation split by
+level (the relations are partitioned by event); the memo holds every
+saturated cofactor until the fixpoint ends (peak nodes 2-3 times
+chaining's on the transfer lines).  With ``stop_early`` (``until``) the
+saturated set is computed whole: saturation has no intermediate global set
+to stop at, and the counts are then complete.  A counterexample deep in a
+huge state space costs one BFS layer per step (dining philosophers of 20:
+20 layers, about 7 s of the run).
 """
 
 from __future__ import annotations
@@ -68,6 +84,8 @@ __all__ = ["check", "KINDS", "FIXPOINT", "Stopped", "Run", "chain", "reachable_s
            "shortest_trace", "uncontrollable_states"]
 
 KINDS = frozenset(ProblemKind)
+#: fixpoint strategies of reachability and coreachability (:func:`reachable_states`, :func:`coreachable`)
+FIXPOINTS = ("saturation", "chaining", "bfs")
 FIXPOINT = Proof(ProofKind.FIXPOINT)
 #: bytes a live CUDD node costs, tables and caches included (estimate for the node budget)
 BYTES_PER_NODE = 64
@@ -80,10 +98,14 @@ class Stopped(LimitReached):
 class Run:
     """The bounds of one run, checked between image computations."""
 
-    def __init__(self, enc: Encoding, bounds: Bounds, progress=None, max_nodes: int | None = None):
+    def __init__(self, enc: Encoding, bounds: Bounds, progress=None, max_nodes: int | None = None,
+                 fixpoint: str = "saturation", limits=None):
+        if fixpoint not in FIXPOINTS:
+            raise ValueError(f"unknown fixpoint strategy '{fixpoint}' (known: {', '.join(FIXPOINTS)})")
         self.enc = enc
+        self.fixpoint = fixpoint
         self.bounds = bounds
-        self.limits = bounds.limits()
+        self.limits = bounds.limits() if limits is None else limits
         self.progress = progress
         self.t0 = time.monotonic()
         if max_nodes is None:
@@ -171,12 +193,175 @@ def chain(enc: Encoding, run: Run, start, step, within, phase: str, *, until=Non
             return s, sweeps, True
 
 
-def reachable_states(enc: Encoding, run: Run, *, within=None, until=None, phase: str = "forward"):
-    """The states reachable from the initial state (inside ``within``), by chaining.
+def bfs(enc: Encoding, run: Run, start, step, within, phase: str, *, until=None, events=None):
+    """Breadth-first fixpoint: each iteration applies every event to the set of the previous one.
 
-    Returns ``(reach, sweeps, complete)``; see :func:`chain`.
+    The textbook ``mu Z. start | Img(Z)``, one layer an iteration; kept as the
+    reference the other strategies are tested against.  Returns ``(set, layers, complete)``.
     """
-    return chain(enc, run, enc.initial, enc.image, within, phase, until=until, events=enc.causal)
+    s = start if within is None else start & within
+    layers = 0
+    evs = [ev for ev in (enc.events if events is None else events) if not ev.never]
+    while True:
+        if until is not None and s & until != enc.false:
+            return s, layers, False
+        new = enc.false
+        for ev in evs:
+            new |= step(s, ev)
+            run.check()
+        if within is not None:
+            new &= within
+        nxt = s | new
+        layers += 1
+        run.layer(phase, nxt, layers, new)
+        if nxt == s:
+            return s, layers, True
+        s = nxt
+
+
+def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events=None):
+    """Saturation (Ciardo, Luettgen and Siminiceanu 2001) on the component levels of the encoding.
+
+    Levels are the components in variable order (position ``0`` on top);
+    the *top* of an event is the highest level among its participants.  An
+    event whose top is ``k`` neither reads nor writes the components above
+    ``k``, so on the cofactor of a set by a value of the components above
+    ``k`` (a function of the levels ``>= k``) it acts on that cofactor alone.
+    ``sat(p, k)`` is the least set containing ``p`` (a function of the levels
+    ``>= k``) closed under the events whose top is ``>= k``:
+
+    1. split ``p`` by the value ``v`` of level ``k`` and saturate every
+       cofactor ``p|v`` at ``k + 1`` (the events below ``k`` leave level
+       ``k`` unchanged, so closing each cofactor closes the whole);
+    2. fire the events of top ``k`` on the result; the new states are split
+       and saturated below in turn and added; repeat until no event of top
+       ``k`` adds a state.
+
+    The result is closed under every event of top ``>= k``: under those of
+    top ``k`` by the loop of step 2, under the lower ones because every
+    cofactor is a union of saturated sets and a union of sets closed under a
+    relation is closed under it (``Img(A | B) = Img(A) | Img(B)``).  It holds
+    only states reached from ``p`` by such events.  So ``sat(start, 0)`` is
+    exactly the least fixpoint ``mu Z. start | Img(Z)`` that breadth-first
+    search and chaining compute (the property tests compare the three on
+    random automata); only the order of the images differs.  With
+    ``within``, every image is intersected with the cofactor of ``within``
+    at the same prefix: the least fixpoint inside ``within``, as
+    :func:`chain`.
+
+    Saturated cofactors are memoised by node (and ``within``'s cofactor) and
+    level, so a sub-BDD shared by many prefixes is saturated once: the
+    transfer line ``tline_20`` (10^20 states) needs 67,000 images instead of
+    117 sweeps of 102 (12,000 images, but on sets 10 times larger).  The
+    images are CUDD's relational products on the cofactor, not Ciardo's
+    level-by-level recursive firing (the relations are partitioned by event,
+    not by level); the bounds are checked after every image.
+
+    Returns
+    -------
+    (set, images, complete)
+        ``complete`` is always true (saturation has no intermediate global set
+        to stop at).
+    """
+    order = enc.order
+    pos = {c: i for i, c in enumerate(order)}
+    k_max = len(order)
+    top: list[list] = [[] for _ in range(k_max)]
+    for ev in enc.causal if events is None else events:
+        if ev.never or not ev.participants:
+            continue
+        top[min(pos[c] for c in ev.participants)].append(ev)
+    levels = [k for k in range(k_max) if top[k]]
+    s0 = start if within is None else start & within
+    if not levels:
+        return s0, 0, True
+    lowest = levels[-1]
+    false = enc.false
+    cubes = [[enc.cube(c, v) for v in range(1 << enc.bits[c])] for c in order]
+    xs = [enc.x[c] for c in order]
+    memo: dict = {}
+    images = 0
+
+    def split(p, w, k):
+        if not xs[k]:
+            return sat(p, w, k + 1)
+        out = false
+        for cb in cubes[k]:
+            ch = enc.and_exists(p, cb, xs[k])
+            if ch == false:
+                continue
+            wch = None if w is None else enc.and_exists(w, cb, xs[k])
+            out |= cb & sat(ch, wch, k + 1)
+        return out
+
+    def sat(p, w, k):
+        nonlocal images
+        if p == false or k > lowest:
+            return p
+        key = (int(p), 0 if w is None else int(w), k)
+        hit = memo.get(key)
+        if hit is not None:
+            return hit[0]
+        q = split(p, w, k)
+        evs = top[k]
+        changed = bool(evs)
+        while changed:
+            changed = False
+            for ev in evs:
+                img = step(q, ev)
+                images += 1
+                if w is not None:
+                    img &= w
+                new = img & ~q
+                run.check()
+                if new != false:
+                    q |= split(new, w, k)
+                    changed = True
+            if k == 0:
+                run.layer(phase, q, images, q)
+        memo[key] = (q, p, w)  # p and w held: their node ids stay theirs while the memo lives
+        return q
+
+    import sys
+
+    limit = sys.getrecursionlimit()
+    need = 4 * k_max + 200
+    if need > limit:
+        sys.setrecursionlimit(need)
+    try:
+        out = sat(s0, within, 0)
+    finally:
+        if need > limit:
+            sys.setrecursionlimit(limit)
+        # sat and split refer to each other (a reference cycle holding the memo's BDDs until the
+        # garbage collector runs, perhaps after the manager): break it now
+        memo.clear()
+        sat = split = None  # noqa: F841
+    run.layer(phase, out, images, out)
+    return out, images, True
+
+
+def least_fixpoint(enc: Encoding, run: Run, start, step, within, phase: str, *, until=None, events=None):
+    """The least fixpoint ``mu Z. (start & within) | (within & step(Z))`` by ``run.fixpoint``'s strategy.
+
+    Saturation (:func:`saturate`, the default), chaining (:func:`chain`) or
+    breadth-first search (:func:`bfs`): the same set; ``until`` stops
+    chaining and breadth-first search early (saturation computes the whole set).
+    Returns ``(set, iterations, complete)``: sweeps, layers, or images for saturation.
+    """
+    if run.fixpoint == "saturation":
+        return saturate(enc, run, start, step, within, phase, events=events)
+    if run.fixpoint == "bfs":
+        return bfs(enc, run, start, step, within, phase, until=until, events=events)
+    return chain(enc, run, start, step, within, phase, until=until, events=events)
+
+
+def reachable_states(enc: Encoding, run: Run, *, within=None, until=None, phase: str = "forward"):
+    """The states reachable from the initial state (inside ``within``), by :func:`least_fixpoint`.
+
+    Returns ``(reach, iterations, complete)``.
+    """
+    return least_fixpoint(enc, run, enc.initial, enc.image, within, phase, until=until, events=enc.causal)
 
 
 def bfs_layers(enc: Encoding, run: Run, target, *, within=None, phase: str = "counterexample"):
@@ -203,8 +388,8 @@ def bfs_layers(enc: Encoding, run: Run, target, *, within=None, phase: str = "co
 
 
 def coreachable(enc: Encoding, run: Run, goal, within, phase: str = "coreachability"):
-    """States of ``within`` that reach ``goal & within`` inside ``within`` (backward chaining)."""
-    return chain(enc, run, goal, enc.preimage, within, phase, events=enc.causal[::-1])[0]
+    """States of ``within`` that reach ``goal & within`` inside ``within`` (backward :func:`least_fixpoint`)."""
+    return least_fixpoint(enc, run, goal, enc.preimage, within, phase, events=enc.causal[::-1])[0]
 
 
 def shortest_trace(enc: Encoding, layers, bad) -> tuple[int, list[tuple[int, ...]], list[str]]:
@@ -263,8 +448,13 @@ def _enabled(enc: Encoding, s) -> list[str]:
     return out
 
 
+def _iterations(run: Run, n: int) -> dict:
+    """The forward fixpoint's iteration count, named by its strategy (images, sweeps or layers)."""
+    return {{"saturation": "images", "chaining": "sweeps", "bfs": "layers"}[run.fixpoint]: n}
+
+
 def _details(enc: Encoding, run: Run, **kw):
-    d = {"ordering": enc.ordering, **enc.statistics(), **kw}
+    d = {"ordering": enc.ordering, "fixpoint": run.fixpoint, **enc.statistics(), **kw}
     d["seconds_bdd"] = round(time.monotonic() - run.t0, 3)
     return d
 
@@ -326,7 +516,7 @@ def _nonblocking(enc, run, bounds):
     marked = reach & enc.marked
     if blocking == enc.false:
         r, (n_marked,) = _result(Verdict.PASS, enc, run, reach, None, extra_counts=[marked], proof=FIXPOINT,
-                                 details={"sweeps": sweeps})
+                                 details=_iterations(run, sweeps))
         return _with(r, marked_states=n_marked)
     layers = bfs_layers(enc, run, blocking)
     d, states, events = shortest_trace(enc, layers, blocking)
@@ -342,7 +532,7 @@ def _nonblocking(enc, run, bounds):
                "but no marked state can be reached any more")
     unmarked = [a.name for a, q in zip(enc.components, final) if not a.marked[q]]
     r, (n_block, n_marked) = _result(Verdict.FAIL, enc, run, reach, d, extra_counts=[blocking, marked],
-                                     details={"sweeps": sweeps})
+                                     details=_iterations(run, sweeps))
     cex = Counterexample(kind, trace, message=msg, extra={"blocking_states": n_block, "enabled": enabled,
                                                            "unmarked_components": unmarked})
     return _with(r, cex=cex, blocking_states=n_block, marked_states=n_marked)
@@ -356,21 +546,22 @@ def _with(r: Result, cex=None, reason=None, **details) -> Result:
 def _safety(enc, run, bounds, bad, make_cex, count_key):
     """Reachability of ``bad``: PASS at the fixpoint, FAIL with a shortest trace.
 
-    The fixpoint is computed by chaining (with ``stop_early``: up to the first
-    sweep that meets ``bad``, counts partial); then, when ``bad`` is
+    The fixpoint is computed by :func:`least_fixpoint` (with ``stop_early``
+    under chaining or BFS: up to the first iteration that meets ``bad``, counts
+    partial; saturation computes the whole set); then, when ``bad`` is
     reachable, breadth-first layers up to the first that meets it give the
     shortest trace.
     """
     reach, sweeps, complete = reachable_states(enc, run, until=bad if bounds.stop_early else None)
     hit = reach & bad
     if hit == enc.false:
-        r, _ = _result(Verdict.PASS, enc, run, reach, None, proof=FIXPOINT, details={"sweeps": sweeps})
+        r, _ = _result(Verdict.PASS, enc, run, reach, None, proof=FIXPOINT, details=_iterations(run, sweeps))
         return r
     layers = bfs_layers(enc, run, bad)
     d, states, events = shortest_trace(enc, layers, bad)
     cex = make_cex(_trace(enc, states, events), states[-1])
     r, (n_bad,) = _result(Verdict.FAIL, enc, run, reach, d, extra_counts=[hit], counted=complete,
-                          details={"sweeps": sweeps})
+                          details=_iterations(run, sweeps))
     if not complete:
         return _with(r, cex=cex, reason="counts are partial: stopped at the first counterexample")
     return _with(r, cex=cex, **{count_key: n_bad})
@@ -460,7 +651,7 @@ def _reachable(enc, run, bounds, text):
     reach, sweeps, complete = reachable_states(enc, run, until=target)
     if reach & target == enc.false:
         r, _ = _result(Verdict.FAIL, enc, run, reach, None, reason="the target is unreachable", proof=FIXPOINT,
-                       details={"sweeps": sweeps})
+                       details=_iterations(run, sweeps))
         return r
     layers = bfs_layers(enc, run, target)
     d, states, events = shortest_trace(enc, layers, target)
@@ -469,12 +660,13 @@ def _reachable(enc, run, bounds, text):
     cex = Counterexample("invariant", trace, message=f"after {len(trace)} events the state violates: {neg}",
                          extra={"predicate": neg})
     r, _ = _result(Verdict.PASS, enc, run, reach, d, cex=cex, reason="the target is reachable", counted=complete,
-                   details={"sweeps": sweeps})
+                   details=_iterations(run, sweeps))
     return r
 
 
 def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Progress], None] | None = None,
-          order="force", max_nodes: int | None = None, reordering: bool = False, **_ignored) -> Result:
+          order="force", max_nodes: int | None = None, reordering: bool = False, fixpoint: str = "saturation",
+          **_ignored) -> Result:
     """Decide ``problem`` by symbolic fixpoints within ``bounds``.
 
     Parameters
@@ -488,6 +680,9 @@ def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Pr
         Bound on CUDD's live nodes (default: from the memory left).
     reordering : bool
         CUDD's dynamic reordering.
+    fixpoint : {"saturation", "chaining", "bfs"}
+        The strategy of the reachability and coreachability fixpoints (:data:`FIXPOINTS`);
+        counterexamples come from breadth-first layers whatever the strategy.
 
     Examples
     --------
@@ -501,8 +696,17 @@ def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Pr
     t0 = time.monotonic()
     enc = None
     try:
-        enc = Encoding(problem.components, order=order, reordering=reordering)
-        run = Run(enc, bounds, progress, max_nodes)
+        limits = bounds.limits()  # the deadline covers building the encoding too
+
+        def guard():
+            if limits.deadline is not None and time.monotonic() > limits.deadline:
+                raise Stopped("time limit reached (building the transition relations)")
+            why = limits.exceeded(0)
+            if why:
+                raise Stopped(why)
+
+        enc = Encoding(problem.components, order=order, reordering=reordering, check=guard)
+        run = Run(enc, bounds, progress, max_nodes, fixpoint=fixpoint, limits=limits)
         k = problem.kind
         if k is ProblemKind.NONBLOCKING:
             r = _nonblocking(enc, run, bounds)
