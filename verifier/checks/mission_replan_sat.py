@@ -130,7 +130,9 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
     from ..sat.engine import ENGINES, Method
 
     method = Method(option(spec, "method", "auto", [m.value for m in Method]))
-    opts = sat_options(spec, ctx)
+    # no sub-product lemmas of the closed loop: with them IC3 did not converge on fig6_3 with 6 units in 60 s,
+    # without them (and with the group widening of verifier.sat.ic3.IC3.widen) it proves it in 8 s (docs/benchmarks.md)
+    opts = replace(sat_options(spec, ctx), lemmas=False)
     try:
         setup, build, _key = replan_setup(spec, model, ctx, ctx.progress)
         nominal = nominal_events(spec, setup)

@@ -108,7 +108,10 @@ def energy_certificate(spec, setup, system, enc, proof, *, via, nominal, predica
         "encoding": dict(enc.describe(), literals="[component, state, true] = the component is in the state; false = "
                          "it is not"),
         "engine": engine,
-        "clauses": [[[comps[c].name, comps[c].states[q], False] for c, q in sorted(cube)] for cube in proof.cubes],
+        # a positive atom (c, q) of a cube is the literal [c, q, false]; a negative one (c, ~q) (IC3's group
+        # widening, verifier.sat.encoding.negated_atom) is [c, q, true]
+        "clauses": [[[comps[c].name, comps[c].states[q if q >= 0 else ~q], q < 0] for c, q in sorted(cube)]
+                    for cube in proof.cubes],
     }
 
 
@@ -208,21 +211,22 @@ def validate_energy(oc: OpenCertificate | str | Path, *, model=None, solver=None
     for n, clause in enumerate(cert.get("clauses") or []):
         atoms = []
         for lit in clause:
-            if not isinstance(lit, list) or len(lit) != 3 or lit[2] is not False:
-                checks.append(Check("clauses", False, f"clause {n}: a literal is not [component, state, false]"))
+            if not isinstance(lit, list) or len(lit) != 3 or not isinstance(lit[2], bool):
+                checks.append(Check("clauses", False, f"clause {n}: a literal is not [component, state, true/false]"))
                 return done(False, "a clause is malformed")
             c = cidx.get(lit[0])
             if c is None:
                 checks.append(Check("clauses", False, f"clause {n}: unknown component '{lit[0]}'"))
                 return done(False, "a clause names an unknown component")
             try:
-                atoms.append((c, enc.components[c].state_index(lit[1])))
+                q = enc.components[c].state_index(lit[1])
+                atoms.append((c, ~q if lit[2] else q))  # the cube's atom: the literal negated
             except KeyError:
                 checks.append(Check("clauses", False, f"clause {n}: '{lit[0]}' has no state '{lit[1]}'"))
                 return done(False, "a clause names an unknown state")
         cubes.append(frozenset(atoms))
     init = enc.initial_state()
-    bad_init = [n for n, cb in enumerate(cubes) if all(init[c] == q for c, q in cb)]
+    bad_init = [n for n, cb in enumerate(cubes) if all(init[c] == q if q >= 0 else init[c] != ~q for c, q in cb)]
     checks.append(Check("init", not bad_init, "every clause holds initially" if not bad_init
                         else f"clause {bad_init[0]} is false initially"))
     if bad_init:

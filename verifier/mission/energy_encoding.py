@@ -373,6 +373,8 @@ class EnergyEncoding(JointEncoding):
             self.warn = {k: system.variants[k].warn for k in self.ks}
             self.critical = {k: system.variants[k].critical for k in self.ks}
         self.lift_fixed = frozenset(fixed)
+        #: components whose atoms IC3 widens to sets of states in learnt cubes (verifier.sat.ic3.IC3.widen)
+        self.widen_components = frozenset({self.mgr, self.w_comp, self.low_comp, self.high_comp})
         self._prepare_energy()
 
     # -- variables ---------------------------------------------------------------------------

@@ -66,7 +66,26 @@ from ..model.automaton import Automaton, Event
 from .formula import Atom, Formula
 from .solver import Run
 
-__all__ = ["PAIRWISE_MAX", "Encoding"]
+__all__ = ["PAIRWISE_MAX", "Encoding", "atom_holds", "negated_atom"]
+
+
+def negated_atom(c: int, q: int) -> Atom:
+    """The atom "component ``c`` is *not* in state ``q``": ``(c, ~q)`` (a negative second entry).
+
+    Cubes are sets of atoms; a positive atom ``(c, q)`` (``q >= 0``) says the
+    component is in state ``q``, a negative one ``(c, ~q)`` that it is not.
+    Under the one-hot validity constraints ``(c, q)`` equals the cube of the
+    negative atoms of every other state of ``c``, and dropping some of those
+    widens the cube to "``c`` in one of these states" (IC3's group widening,
+    :meth:`verifier.sat.ic3.IC3.widen`).
+    """
+    return (c, ~q)
+
+
+def atom_holds(state: Sequence[int], atom: Atom) -> bool:
+    """Does the full state ``state`` satisfy ``atom`` (positive or negative, see :func:`negated_atom`)?"""
+    c, q = atom
+    return state[c] == q if q >= 0 else state[c] != ~q
 
 
 #: Exactly-one constraints over at most this many literals use the pairwise
@@ -198,14 +217,14 @@ class Encoding:
         return [(c, q) for c, n in enumerate(self.sizes) for q in range(n)]
 
     def cube_lits(self, cube: Iterable[Atom], t: int) -> list[int]:
-        """Positive literals of the atoms of ``cube`` at time ``t``."""
+        """The literals of the atoms of ``cube`` at time ``t`` (a negative atom, :func:`negated_atom`: negated)."""
         tab = self._table(t)
-        return [tab[c][q] for c, q in cube]
+        return [tab[c][q] if q >= 0 else -tab[c][~q] for c, q in cube]
 
     def clause_lits(self, cube: Iterable[Atom], t: int) -> list[int]:
         """The clause blocking ``cube`` (negated atoms) at time ``t``."""
         tab = self._table(t)
-        return [-tab[c][q] for c, q in cube]
+        return [-tab[c][q] if q >= 0 else tab[c][~q] for c, q in cube]
 
     # -- clauses ----------------------------------------------------------------------
 

@@ -83,6 +83,7 @@ from pysat.solvers import Solver
 
 from ..errors import VerifierError
 from ..result import Proof
+from .encoding import atom_holds, negated_atom
 from .lemmas import NO_LEMMAS, Lemmas
 from .problem import SafetyProblem
 from .solver import DEFAULT_SOLVER, EngineResult, Timeout, solve_until
@@ -128,6 +129,11 @@ class IC3:
         Drop low-activity atoms first (IC3ref's literal order); else atom order.
     lift : bool
         Lift predecessors to cubes (:meth:`lift_predecessor`, heuristic).
+    widen : bool
+        Widen the atoms of the encoding's ``widen_components`` in learnt
+        cubes to sets of states (:meth:`widen`, heuristic); without such
+        components (every encoding but the joint system with a battery) it
+        does nothing.
     """
 
     def __init__(
@@ -143,10 +149,12 @@ class IC3:
         ctg_depth: int = 1,
         activity: bool = True,
         lift: bool = True,
+        widen: bool = True,
         progress: Callable[[Progress], None] | None = None,
     ):
         self.problem = problem
         self.lift = lift
+        self.widen_components = frozenset(getattr(problem.encoding, "widen_components", ())) if widen else frozenset()
         self.progress = progress
         self._t0 = time.monotonic()
         self.enc = enc = problem.encoding
@@ -172,7 +180,8 @@ class IC3:
         self.solvers: list[Solver] = []
         self.frames: list[list[frozenset]] = [[]]  # frames[i]: cubes blocked at level i (delta)
         self.k = 0
-        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0, "ctgs": 0, "joins": 0}
+        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0, "ctgs": 0, "joins": 0,
+                      "widened": 0, "widen_values_dropped": 0}
         self._act = itertools.count()
         lift = enc.constants() + enc.valid(0) + pdefs + [enc.clause_lits(cb, 0) for cb in self.lemmas]
         self.lifter = Solver(name=solver, bootstrap_with=lift)
@@ -204,7 +213,8 @@ class IC3:
         return r
 
     def _contains_init(self, cube) -> bool:
-        return all(self.init[c] == q for c, q in cube)
+        init = self.init
+        return all(init[c] == q if q >= 0 else init[c] != ~q for c, q in cube)
 
     def _state_cube(self, arr, t: int) -> frozenset:
         return frozenset(enumerate(self.enc.state_at(arr, t)))
@@ -286,7 +296,7 @@ class IC3:
         if not self._contains_init(g):
             return g
         for a in sorted(cube):
-            if self.init[a[0]] != a[1]:
+            if not atom_holds(self.init, a):
                 return g | {a}
         raise AssertionError("IC3: cube contains the initial state")  # pragma: no cover
 
@@ -312,7 +322,58 @@ class IC3:
 
     def generalize(self, level: int, cube: frozenset, core: frozenset) -> frozenset:
         """A small sub-cube of ``cube`` whose clause is inductive relative to ``F_{level-1}``."""
-        return self.mic(level - 1, self._fix_init(core, cube), 1)
+        g = self.mic(level - 1, self._fix_init(core, cube), 1)
+        return self.widen(level - 1, g)
+
+    def widen(self, level: int, cube: frozenset) -> frozenset:
+        """Widen the one-hot groups of ``cube`` (inductive relative to ``F_level``) to sets of states.
+
+        Group widening (heuristic): every positive atom ``(c, q)`` of a
+        component in the encoding's ``widen_components`` is replaced by the
+        negative atoms "``c`` is not in ``q'``" of every other state ``q'``
+        (the same cube under the one-hot validity), and one consecution query
+        keeps only the atoms in its unsat core: the component is then "in one
+        of the states whose negative atom was dropped" (for the battery
+        counter typically an interval, "low <= k").  The result is inductive
+        relative to ``F_level``, excludes the initial state and contains the
+        input cube; if no value was dropped, the input cube is returned.
+        """
+        W = self.widen_components
+        if not W or not any(c in W and q >= 0 for c, q in cube):
+            return cube
+        sizes = self.enc.sizes
+        wide = set()
+        for c, q in cube:
+            if c in W and q >= 0:
+                wide.update(negated_atom(c, r) for r in range(sizes[c]) if r != q)
+            else:
+                wide.add((c, q))
+        wide = frozenset(wide)
+        ok, core = self.consecution(level, wide)
+        if not ok:  # pragma: no cover - equivalent to an inductive cube under the one-hot validity
+            return cube
+        got = self._fix_init(core, wide)
+        if not got:  # pragma: no cover - an empty cube would block every state
+            return cube
+        # fewer values dropped than atoms added back: keep the positive atom (same states, shorter clause)
+        out = set()
+        for c, q in cube:
+            if c in W and q >= 0:
+                negs = {a for a in got if a[0] == c}
+                if len(negs) >= sizes[c] - 1:
+                    out.add((c, q))
+                else:
+                    out |= negs
+                    self.stats["widen_values_dropped"] += sizes[c] - 1 - len(negs)
+            elif (c, q) in got:
+                out.add((c, q))
+        if out == cube:
+            return cube
+        out = frozenset(out)
+        if self._contains_init(out):  # pragma: no cover - got excludes it and out has the same states
+            return cube
+        self.stats["widened"] += 1
+        return out
 
     def mic(self, level: int, cube: frozenset, depth: int) -> frozenset:
         """Drop atoms of ``cube`` (inductive relative to ``F_level``) while it stays so.
@@ -450,9 +511,24 @@ class IC3:
                 push(_Obligation(ob.cube, lv + 1, ob.depth, ob.succ, ob.event))
 
     def _blocked(self, cube: frozenset, level: int) -> bool:
+        if self.widen_components:
+            pos = {c: q for c, q in cube if q >= 0}
+
+            def implied(other) -> bool:  # every state of ``cube`` is in ``other``
+                for c, q in other:
+                    r = pos.get(c)
+                    if q >= 0:
+                        if r != q:
+                            return False
+                    elif (r is None or r == ~q) and (c, q) not in cube:
+                        return False
+                return True
+        else:
+            def implied(other) -> bool:
+                return other <= cube
         for i in range(level, len(self.frames)):
             for other in self.frames[i]:
-                if other <= cube:
+                if implied(other):
                     return True
         for other in self.lemmas:
             if other <= cube:
@@ -536,6 +612,7 @@ def check_ic3(
     max_ctgs: int = 0,
     ctg_depth: int = 1,
     activity: bool = True,
+    widen: bool = True,
     progress: Callable[[Progress], None] | None = None,
 ) -> EngineResult:
     """Prove ``problem.good`` invariant with IC3, or find a counterexample.
@@ -563,6 +640,7 @@ def check_ic3(
         max_ctgs=max_ctgs,
         ctg_depth=ctg_depth,
         activity=activity,
+        widen=widen,
         progress=progress,
     )
     try:
