@@ -156,10 +156,12 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
             raise option_error(spec, f"predicate: {exc.reason}") from None
         details["predicate"] = text
     problem = make_energy_problem(enc, good)
-    details.update({"step_clauses": enc.step_size(), "encoding_seconds": round(time.monotonic() - t_enc, 3),
-                    **enc.manager_sizes(), **enc.energy_sizes(), "counter": "one-hot"})
+    details["encoding_seconds"] = round(time.monotonic() - t_enc, 3)
     deadline = None if opts.timeout is None else t0 + opts.timeout
-    er = ENGINES[method](problem, opts, deadline, progress=ctx.progress)
+    er = _ic3_first(problem, opts, deadline, ctx.progress) if method is Method.AUTO else \
+        ENGINES[method](problem, opts, deadline, progress=ctx.progress)
+    # the sizes after the run: they number the step's variables first, which changed IC3's path (measured slower)
+    details.update({"step_clauses": enc.step_size(), **enc.manager_sizes(), **enc.energy_sizes(), "counter": "one-hot"})
     details.update({"clauses": er.clauses, "solver": opts.solver})
     details.update({k: v for k, v in er.stats.items() if k not in details})
 
@@ -182,6 +184,27 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
         return finish(Outcome(spec, Result(Verdict.PASS, 0, 0, time.monotonic() - t0, details=details)), proof)
     return finish(Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, time.monotonic() - t0, reason=er.reason,
                                        details=details)))
+
+
+def _ic3_first(problem, opts, deadline, progress):
+    """``auto`` with a battery: IC3 first (on the fresh encoding), then BMC to shorten a counterexample.
+
+    The engine's ``auto`` runs BMC to a small depth first; its variables, numbered before IC3's, changed IC3's
+    path so that the 6-unit pass of fig6_3 did not converge in 150 s (with IC3 first: 10 s user CPU).
+    """
+    from dataclasses import replace as dc_replace
+
+    from ..sat.engine import ENGINES, Method
+    from ..sat.bmc import check_bmc
+
+    r = ENGINES[Method.IC3](problem, opts, deadline, progress=progress)
+    if r.verdict is not Verdict.FAIL or len(r.run) <= 1:
+        return dc_replace(r, method="auto:ic3", stats=dict(r.stats, shortest=True))
+    s = check_bmc(problem, depth=len(r.run) - 1, deadline=deadline, solver=opts.solver, progress=progress)
+    if s.verdict is Verdict.FAIL:
+        return dc_replace(s, method="auto:ic3+bmc", clauses=r.clauses + s.clauses,
+                          stats=dict(r.stats, shortest=True, ic3_length=len(r.run)))
+    return dc_replace(r, method="auto:ic3+bmc", stats=dict(r.stats, shortest=s.depth >= len(r.run) - 1))
 
 
 def _outcome_of(spec, setup, system, g, text, nominal, details) -> Outcome:

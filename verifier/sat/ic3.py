@@ -150,11 +150,13 @@ class IC3:
         activity: bool = True,
         lift: bool = True,
         widen: bool = True,
+        wide_mic: bool = False,
         progress: Callable[[Progress], None] | None = None,
     ):
         self.problem = problem
         self.lift = lift
         self.widen_components = frozenset(getattr(problem.encoding, "widen_components", ())) if widen else frozenset()
+        self.wide_mic = wide_mic
         self.progress = progress
         self._t0 = time.monotonic()
         self.enc = enc = problem.encoding
@@ -322,8 +324,47 @@ class IC3:
 
     def generalize(self, level: int, cube: frozenset, core: frozenset) -> frozenset:
         """A small sub-cube of ``cube`` whose clause is inductive relative to ``F_{level-1}``."""
-        g = self.mic(level - 1, self._fix_init(core, cube), 1)
+        g = self._fix_init(core, cube)
+        if self.wide_mic and self.widen_components:
+            return self.mic_groups(level - 1, self.widen(level - 1, g), 1)
+        g = self.mic(level - 1, g, 1)
         return self.widen(level - 1, g)
+
+    def mic_groups(self, level: int, cube: frozenset, depth: int) -> frozenset:
+        """:meth:`mic` over whole components: drop every atom of one component at a time (group dropping).
+
+        For a widened cube (:meth:`widen`) a component has several negative
+        atoms; they are dropped together, and the unsat core of each
+        successful attempt (and the joins of :meth:`ctg_down`, which keep
+        only the atoms a CTG satisfies) widens the remaining sets further.
+        """
+        act = self.activity
+        groups: dict[int, list] = {}
+        for a in sorted(cube):
+            groups.setdefault(a[0], []).append(a)
+        order = sorted(groups, key=lambda c: (min(act.get(a, 0.0) for a in groups[c]), c))
+        fails = 0
+        i = 0
+        while i < len(order) and len(order) > 1 and fails < self.mic_attempts:
+            c = order[i]
+            head = [a for d in order[:i] for a in groups[d]]
+            cand = head + [a for d in order[i + 1:] for a in groups[d]]
+            if self._contains_init(cand):
+                i += 1
+                continue
+            ok, got = self.ctg_down(level, cand, len(head), depth)
+            if ok:
+                keep = set(got)
+                order = [d for d in order if d != c]
+                for d in order:
+                    groups[d] = [a for a in groups[d] if a in keep]
+                order = [d for d in order if groups[d]]
+                self.stats["mic_drops"] += 1
+                fails = 0
+            else:
+                fails += 1
+                i += 1
+        return frozenset(a for d in order for a in groups[d])
 
     def widen(self, level: int, cube: frozenset) -> frozenset:
         """Widen the one-hot groups of ``cube`` (inductive relative to ``F_level``) to sets of states.
@@ -446,7 +487,8 @@ class IC3:
             state = dict(ctg)
             joined = []
             for idx, (c, q) in enumerate(cube):
-                if state.get(c) == q:
+                r = state.get(c)
+                if (r == q) if q >= 0 else (r is not None and r != ~q):
                     joined.append((c, q))
                 elif idx < keep_to:
                     return False, cube
