@@ -1,7 +1,7 @@
 """Certificates of SAT proofs with the battery (verifier.mission.energy_certificate).
 
-The proof is of a predicate IC3 proves at once (its value does not depend on the state), because IC3 does not
-converge on the battery passes of fig6_3 within a test's budget (docs/benchmarks.md); the certificate's plumbing
+The proof is of a predicate IC3 proves at once (its value does not depend on the state), to keep the test short
+(a real battery pass is proved and certified in tests/mission/test_energy_ic3.py); the certificate's plumbing
 and its checker's obligations are the same for any invariant.  The real certificate validates; tampered ones (a
 clause false initially, a clause naming an unknown state, another predicate, another consumption file, another
 battery figure) are rejected.

@@ -91,3 +91,46 @@ def test_negative_atoms():
     assert negated_atom(3, 0) == (3, -1) and negated_atom(3, 2) == (3, -3)
     assert atom_holds((0, 0, 0, 1), (3, 1)) and not atom_holds((0, 0, 0, 1), negated_atom(3, 1))
     assert atom_holds((0, 0, 0, 2), negated_atom(3, 1))
+
+
+# ------------------------------------------------------------------ mutated consumption models, both engines
+
+MUTATIONS = {
+    # the battery monitor warns in time for a payload 20 times hungrier: still safe
+    "hungry-payload": ([("bat = 0.02", "bat = 0.4"), ("cam = 0.04", "cam = 0.8")], "pass"),
+    # three units to keep on arrival: 6 units cannot cover the way home and the reserve
+    "more-reserve": ([("reserve = 1.0", "reserve = 3.0")], "fail"),
+    # propulsion twice as hungry: the way home costs more than the battery holds
+    "hungry-propulsion": ([("per_metre = 0.2", "per_metre = 0.4")], "fail"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MUTATIONS))
+def test_mutated_consumption_models_give_the_expected_verdict_on_both_engines(name, tmp_path):
+    edits, expect = MUTATIONS[name]
+    text = CONSUMPTION.read_text()
+    for old, new in edits:
+        assert old in text
+        text = text.replace(old, new)
+    cons = tmp_path / "consumption.toml"
+    cons.write_text(text)
+    outs = {}
+    for engine in ("explicit", "sat"):
+        spec = _spec(engine=engine, consumption=str(cons))
+        outs[engine] = run_mission_check(spec, load_model(spec.model), Context(certificate_dir=tmp_path))
+        assert outs[engine].error is None
+    ex, sat = outs["explicit"], outs["sat"]
+    assert ex.verdict == sat.verdict == expect, (ex.verdict, sat.verdict, sat.result.reason)
+    assert sat.result.engine == "sat"
+    if expect == "fail":
+        assert sat.replayed is True and sat.replay_message.startswith("confirmed"), sat.replay_message
+    else:
+        assert sat.result.proof is not None and validate_certificate(Path(sat.result.proof.certificate)).valid
+
+
+def test_the_unmutated_model_passes_on_the_sat_runner_with_a_valid_certificate(tmp_path):
+    spec = _spec(engine="sat")
+    out = run_mission_check(spec, load_model(spec.model), Context(certificate_dir=tmp_path))
+    assert out.error is None and out.verdict == "pass", out.result and out.result.reason
+    assert out.result.method == "auto:ic3" and out.result.details["widened"] > 0
+    assert validate_certificate(Path(out.result.proof.certificate)).valid

@@ -7,7 +7,11 @@ Idea
     properties of the joint system with battery and replanning, so the SAT
     engine decides them on the encoding of
     :mod:`verifier.mission.energy_encoding` with its usual methods
-    (``auto`` = BMC to a small depth, then IC3; ``bmc``, ``kind``, ``ic3``).
+    (``auto`` = here IC3 first, then BMC to shorten its counterexample: BMC's
+    variables numbered first changed IC3's path so that it did not converge;
+    ``bmc``, ``kind``, ``ic3``).  IC3 runs without the closed loop's
+    sub-product lemmas (measured: with them it did not converge) and with its
+    group widening of the manager, whereabouts and battery components.
     Only the closed loop is explored explicitly; the product with the plan
     variants, the whereabouts and the battery is not.
 
@@ -48,9 +52,9 @@ Proofs
     An IC3 invariant is shrunk and, with a certificate directory, written as
     a certificate (:mod:`verifier.mission.energy_certificate`; its checker
     rebuilds the system from the hashed files but shares the encoding module).
-    On fig6_3's passes IC3 did not converge within 400-500 s on the shared
-    machine (``docs/benchmarks.md``): passes are then ``unknown`` within the
-    budget, never ``fail``.
+    On fig6_3's 6-unit pass IC3 converges in about 10 s since its group
+    widening (``docs/benchmarks.md``); a pass IC3 does not prove within the
+    budget is ``unknown``, never ``fail``.
 
 Limitations
     ``states`` and ``transitions`` are 0 (not counted).  The blocked-state

@@ -25,7 +25,8 @@ The checker (:func:`validate_energy`; what it trusts)
     (the consumption file and the certified figures), the
     :class:`~verifier.mission.replan.ReplanSystem` (variants, tables, the
     planner's decisions) and the encoding, then checks with a fresh solver of
-    another backend: ``init`` (every clause true in the initial state),
+    another backend (literals ``[component, state, false]`` and, from IC3's
+    group widening, ``[component, state, true]``): ``init`` (every clause true in the initial state),
     ``consecution`` (``Inv and T and not C'`` unsatisfiable for every clause)
     and ``property`` (``Inv and not good`` unsatisfiable).  A certificate
     naming an atom the rebuilt system does not have is rejected.

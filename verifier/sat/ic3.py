@@ -32,6 +32,17 @@ implementation IC3ref (``IC3.cpp``).  IC3 keeps a sequence of frames
   a counterexample to generalisation is *joined* into the cube, or, with
   ``max_ctgs > 0``, blocked first if it is inductive one frame down; then the
   clause is pushed to the highest level where it is still relatively inductive.
+* :meth:`IC3.widen` -- group widening (heuristic) for the components an
+  encoding names in ``widen_components`` (the joint system with a battery:
+  manager, whereabouts, both battery bounds): a learnt cube's atom
+  ``(c, q)`` becomes the negative atoms "``c`` not in ``q'``" of every other
+  state, and the unsat core of one consecution query keeps only the needed
+  ones, so a lemma blocks "``c`` in a set of states" (an interval of the
+  battery counter) instead of one state at a time.  Cubes then hold negative
+  atoms ``(c, ~q)`` (:func:`verifier.sat.encoding.negated_atom`).  It turned
+  fig6_3's battery passes from ``unknown`` after 400 s into proofs in about
+  10 s (``docs/benchmarks.md``); ``wide_mic`` (off, measured no better) drops
+  whole groups inside ``mic`` on the widened cube instead.
 * :meth:`IC3.propagate` -- clause pushing: a clause of ``F_i`` whose primed
   copy follows from ``F_i ∧ T`` moves to ``F_{i+1}``.
 
@@ -51,6 +62,10 @@ the clause of a cube is the disjunction of its negated atoms.
 
 Limitations (roughly in descending order)
 ------------------------------------------
+* Widening depends on the variable numbering like the rest of IC3: the same
+  battery pass took 8 s or 33 s after a change of the order clauses were
+  built in; the engine's sub-product lemmas made it not converge (the battery
+  runner leaves them out).
 * Predecessor lifting is structural and per event (:meth:`IC3.lift_predecessor`):
   a component is either fixed or free in a cube, never "in one of these
   states", so a lifted cube can be larger than necessary (no core-based
