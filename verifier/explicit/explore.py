@@ -36,7 +36,10 @@ Large searches run each chunk through the compiled kernels of
 :mod:`verifier.explicit.kernel` (numba) instead: the enabled events of a row
 come from per-component bit sets of disabled events, each successor key is
 computed and looked up in one loop, and the results (ids, parents, edges,
-counts) are those of the numpy code, which stays the path of small searches,
+counts) are those of the numpy code (with one-word keys, no ``admit`` and one
+thread, one call per chunk of :func:`verifier.explicit.kernel.expand_chunk`,
+which writes the new states and reverse edges straight into the space's
+buffers), which stays the path of small searches,
 of platforms without numba and of ``VERIFIER_KERNEL=numpy``.  With the default
 ``VERIFIER_KERNEL=auto`` the kernels take over at the layer where the search
 holds :data:`KERNEL_AFTER` states, because importing numba and loading the
@@ -48,6 +51,7 @@ Limits (states, memory, time) stop the search cleanly: the returned
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -59,9 +63,10 @@ from .product import ProductStateNames, SyncProduct
 from ..errors import LimitReached
 from ..resources import NO_LIMITS, Limits, Progress
 from ..result import Step, Trace
-from .statespace import Growable, kernel_mode, kernels, make_index, parent_path
+from .statespace import SMALL_BATCH, Growable, kernel_mode, kernels, make_index, parent_path
 
-__all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER"]
+__all__ = ["Monitor", "StateSpace", "ReverseGraph", "explore", "backward", "KERNEL_AFTER", "REVERSE_KERNEL_AFTER",
+           "reverse_kernels"]
 
 CHUNK = 1 << 18
 # with VERIFIER_KERNEL=auto, the compiled kernels take over from the layer where the search holds this many
@@ -121,10 +126,34 @@ class StateSpace:
         self.violations = (np.empty(0, np.int32), np.empty(0, np.int32), np.empty(0, np.int32))
         self.bad = np.empty(0, np.int32)
         self.edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.reverse_edges: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse: np.ndarray | None = None  # record_edges="reverse": dst << 32 | src, no self-loops
+        self._reverse_chunks: list | None = None  # (the same, per chunk, until someone asks for one array)
+        self.kernel = None  # the compiled kernels (verifier.explicit.kernel) if the search ran them
         self.seconds = 0.0
 
     # -- data ------------------------------------------------------------------------
+
+    @property
+    def reverse_edges(self) -> np.ndarray | None:
+        """The edges of ``record_edges="reverse"``: ``dst << 32 | src`` (int64), self-loops left out; else None."""
+        if self._reverse_chunks is not None:
+            ch, self._reverse_chunks = self._reverse_chunks, None
+            self._reverse = (ch[0] if len(ch) == 1 else np.concatenate(ch)) if ch else np.empty(0, np.int64)
+        return self._reverse
+
+    @reverse_edges.setter
+    def reverse_edges(self, value: np.ndarray | None) -> None:
+        self._reverse_chunks = None
+        self._reverse = value
+
+    def take_reverse_chunks(self) -> list | None:
+        """Hand over the reverse edges as the search recorded them (a list of arrays; the space keeps none)."""
+        if self._reverse_chunks is None:
+            if self._reverse is None:
+                return None
+            self._reverse_chunks = [self._reverse]
+        ch, self._reverse_chunks, self._reverse = self._reverse_chunks, None, None
+        return ch
 
     @property
     def n_states(self) -> int:
@@ -250,7 +279,13 @@ def _event_tables(sp: SyncProduct, j: int):
         en = col >= 0
         d = np.where(en, col.astype(np.int64) - np.arange(col.shape[0], dtype=np.int64), 0)
         ens.append(en)
-        dks.append(d * stride[p] if d.any() else None)
+        if not d.any():
+            dks.append(None)
+            continue
+        d *= stride[p]
+        # int32 where the deltas fit (the sums stay int64): half the memory of a big component's tables,
+        # e.g. the 326,592-state monolithic supervisor of the AUV's supervisor-equivalence search
+        dks.append(d.astype(np.int32) if -(1 << 31) < d.min() and d.max() < (1 << 31) else d)
     return ens, dks
 
 
@@ -326,7 +361,7 @@ def explore(
         ``"reverse"``: only what coreachability needs, in
         ``reverse_edges``: ``dst << 32 | src`` as int64 (8 bytes a
         transition, self-loops left out), which :class:`ReverseGraph` sorts
-        in place).
+        in place, or after a compiled search places chunk by chunk).
     expand_violating : bool
         If False, states with a monitor hit are recorded but not expanded
         (synthesis removes them anyway, and what is reachable only through
@@ -377,6 +412,7 @@ def explore(
     one_word = layout.n_words == 1
     mode = kernel_mode()
     kern = None  # the compiled kernels, once they run (VERIFIER_KERNEL; auto: from KERNEL_AFTER states on)
+    fused = None  # the scratch of the one-pass kernel, where it applies (one key word, no admit, one thread)
     n_trans = 0
     start, end = 0, 1
     found = bool(bad_chunks)
@@ -387,6 +423,8 @@ def explore(
             if kern is not None:
                 flat = _flat_tables(sp)
                 index.kernel = kern
+                if one_word and admit is None and record_edges in (False, "reverse") and kern.threads() == 1:
+                    fused = _Work(flat[2].shape[0])
             else:
                 mode = "numpy"
         for a in range(start, end, chunk):
@@ -404,7 +442,11 @@ def explore(
                             base_k = np.flatnonzero(~viol)
                 if base_k is None:
                     base_k = np.arange(b - a)
-                n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
+                if fused is not None:
+                    n_trans, found = _chunk_fused(kern, flat, fused, space, index, L, K, base_k, a, predicate,
+                                                  record_edges == "reverse", n_trans, found, e_src, bad_chunks)
+                else:
+                    n_trans, found = _chunk_kernel(kern, flat, space, index, L, K, base_k, a, one_word, admit, predicate,
                                                record_edges, ev_dtype, n_trans, found, e_src, e_ev, e_dst, bad_chunks)
                 stop = limits.exceeded(index.size)
                 if stop:
@@ -530,12 +572,13 @@ def explore(
     if bad_chunks:
         space.bad = np.sort(np.concatenate(bad_chunks))
     if record_edges == "reverse":
-        space.reverse_edges = np.concatenate(e_src) if e_src else np.empty(0, np.int64)
+        space._reverse_chunks = list(e_src)  # (concatenated when asked for: ReverseGraph may not need to)
         e_src.clear()
     elif record_edges:
         cat = lambda xs, dt: np.concatenate(xs) if xs else np.empty(0, dt)  # noqa: E731
         ev = None if record_edges == "pairs" else cat(e_ev, ev_dtype)
         space.edges = (cat(e_src, np.int32), ev, cat(e_dst, np.int32))
+    space.kernel = kern
     space.seconds = time.monotonic() - t0
     return space
 
@@ -611,6 +654,78 @@ def _chunk_kernel(kern, flat, space, index, L, K, base, a, one_word, admit, pred
     return n_trans, found
 
 
+class _Work:
+    """Scratch arrays of the one-pass kernel, reused from chunk to chunk (grown when a chunk needs more)."""
+
+    def __init__(self, n_event_words: int):
+        self.en = np.empty((0, n_event_words), np.uint64)
+        self.cap = 0
+        self.m_arrays: tuple = ()
+
+    def enabled(self, rows: int) -> np.ndarray:
+        """Room for the enabled-event bit sets of ``rows`` rows."""
+        if self.en.shape[0] < rows:
+            self.en = np.empty((rows, self.en.shape[1]), np.uint64)
+        return self.en
+
+    def scratch(self, m: int) -> tuple:
+        """``kb, rb, ids, win, pslot, last`` of :func:`~verifier.explicit.kernel.expand_chunk` for ``m`` successors."""
+        if self.cap < m:
+            self.cap = max(m, 2 * self.cap)
+            n = self.cap
+            self.m_arrays = (np.empty(n, np.int64), np.empty(n, np.int32), np.empty(n, np.int32), np.zeros(n, np.int32),
+                             np.empty(n, np.int64), np.empty(n, np.int64))
+        return self.m_arrays
+
+
+_NO_EDGES = np.empty(0, np.int64)
+
+
+def _chunk_fused(kern, flat, work, space, index, L, K, base, a, predicate, record, n_trans, found, e_src,
+                 bad_chunks):
+    """One chunk of :func:`explore` by the one-pass kernel (:func:`verifier.explicit.kernel.expand_chunk`).
+
+    The successors are looked up (or inserted) as they are computed, and the new states and edges written
+    straight into the state space's buffers: no key, id or row arrays per successor.  Same result as
+    :func:`_chunk_kernel` (and the numpy path), except that the reverse edges of a chunk come in another
+    order (a set: :class:`ReverseGraph` sorts them).
+    """
+    coff, dis, all_ev, ev_ptr, pcomp, pword, poff, cols, dks = flat
+    n_events = ev_ptr.shape[0] - 1
+    counts = np.zeros(n_events, np.int64)
+    base = np.ascontiguousarray(base, dtype=np.int64)
+    K = np.ascontiguousarray(K, dtype=np.int64)
+    en = work.enabled(base.shape[0])
+    m = kern.enabled_counts(L, base, coff, dis, all_ev, en, counts)
+    if m == 0:
+        return n_trans, found
+    tables = index.word_tables(m)
+    if tables is None:  # (the id limit is near: the step by step path raises it exactly)
+        return _chunk_kernel(kern, flat, space, index, L, K, base, a, True, None, predicate,
+                             "reverse" if record else False, np.int32, n_trans, found, e_src, [], [], bad_chunks)
+    dense, dmap, table, kbuf = tables
+    size = index.size
+    lbuf = space._local.reserve(m)
+    pbuf = space._parent.reserve(m)
+    ebuf = space._pevent.reserve(m)
+    edges = np.empty(m, np.int64) if record else _NO_EDGES  # (the pages past the chunk's edges are never touched)
+    n_new, ne = kern.expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, m <= SMALL_BATCH, dense,
+                                  dmap, table, kbuf, size, lbuf, pbuf, ebuf, record, edges, 0, *work.scratch(m))
+    index.word_commit(n_new)
+    space._local.commit(n_new)
+    space._parent.commit(n_new)
+    space._pevent.commit(n_new)
+    if record:
+        e_src.append(edges[:ne])
+    n_trans += m
+    if n_new and predicate is not None:
+        bad = np.flatnonzero(predicate(lbuf[size : size + n_new]))
+        if bad.size:
+            bad_chunks.append((size + bad).astype(np.int32))
+            found = True
+    return n_trans, found
+
+
 def expand_csr(indptr, items, values):
     """For each value v, the range ``items[indptr[v]:indptr[v+1]]`` (concatenated)."""
     st = indptr[values]
@@ -631,6 +746,32 @@ def _first_occurrences(values: np.ndarray, scratch: np.ndarray) -> np.ndarray:
     return values[scratch[values] == pos]
 
 
+#: with VERIFIER_KERNEL=auto and numba not yet imported by the process, the predecessor lists and the backward
+#: search run compiled from this many edges on: below it importing numba (1.0-1.5 s of CPU) costs more than the
+#: compiled counting sort and backward layers save (about 60 ns an edge on agv); once numba is imported (the
+#: forward search used its kernels), from any size
+REVERSE_KERNEL_AFTER = 1 << 25
+
+
+def reverse_kernels(n_edges: int):
+    """The compiled backward kernels (:mod:`verifier.explicit.reverse_kernel`) for a graph of ``n_edges``, or None.
+
+    ``VERIFIER_KERNEL=numpy``: None; ``numba``: the kernels (a :class:`~verifier.errors.SettingError` when numba
+    cannot be imported, as :func:`~verifier.explicit.statespace.kernels`); ``auto``: the kernels when numba is
+    already imported or the graph has :data:`REVERSE_KERNEL_AFTER` edges or more, and numba imports.
+    """
+    mode = kernel_mode()
+    if mode == "numpy":
+        return None
+    if mode == "auto" and n_edges < REVERSE_KERNEL_AFTER and "numba" not in sys.modules:
+        return None
+    if kernels() is None:  # (numba is missing: auto falls back to numpy, numba raises)
+        return None
+    from . import reverse_kernel
+
+    return reverse_kernel
+
+
 class ReverseGraph:
     """Predecessor lists (CSR) of the recorded edges of a :class:`StateSpace`.
 
@@ -643,12 +784,37 @@ class ReverseGraph:
     packed edges directly, and they are sorted in place (``consume=True``
     hands the array over: the space keeps no edges afterwards), so building
     the lists needs 4 bytes an edge beyond them.  Each list is sorted and may
-    repeat a predecessor reached by two events.  ``events`` restricts the
+    repeat a predecessor reached by two events.  Where :func:`reverse_kernels`
+    gives the compiled kernels (numba), the same lists come from a counting
+    sort in linear time and :func:`backward` runs its layers compiled.  After a
+    search by the compiled forward kernels, ``consume=True`` places the
+    recorded chunks by a counting sort instead
+    (:func:`verifier.explicit.kernel.place_sources`, no concatenation), and each
+    list is in recording order: the same sets, so the same backward search.
+    ``events`` restricts the
     graph to the edges labelled with those global event indices.
     """
 
     def __init__(self, space: "StateSpace", events: Sequence[int] | None = None, *, consume: bool = False):
         n = space.n_states
+        self.n_states = n
+        if consume and events is None and space.kernel is not None and space._reverse_chunks is not None:
+            # the compiled path: a counting sort by target over the recorded chunks, each released once
+            # placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the lists then
+            # keep the recording order, not sorted
+            kern = space.kernel
+            chunks = space.take_reverse_chunks()
+            counts = np.zeros(n + 1, np.int64)
+            for c in chunks:
+                kern.count_targets(c, counts)
+            self.indptr = np.cumsum(counts)
+            fill = self.indptr[:-1].copy()
+            self.preds = np.empty(int(self.indptr[-1]), np.int32)
+            while chunks:
+                kern.place_sources(chunks.pop(0), fill, self.preds)
+            del fill
+            self.kernel = reverse_kernels(int(self.indptr[-1]))
+            return
         if space.reverse_edges is not None and events is None:
             packed = space.reverse_edges
             if consume:
@@ -669,13 +835,18 @@ class ReverseGraph:
             packed = dst.astype(np.int64)
             packed <<= 32
             packed |= src.astype(np.int64)
+        self.n_states = n
+        self.kernel = reverse_kernels(packed.size)
+        if self.kernel is not None:  # a counting sort: the same lists in linear time
+            self.indptr, self.preds = self.kernel.csr_from_packed(packed, n)
+            del packed
+            return
         packed.sort()
         # row v is packed[indptr[v]:indptr[v+1]]: the packed values in [v << 32, (v + 1) << 32)
         self.indptr = np.searchsorted(packed, np.arange(n + 1, dtype=np.int64) << 32)
         packed &= 0xFFFFFFFF
         self.preds = packed.astype(np.int32)
         del packed
-        self.n_states = n
 
     def predecessors(self, states: np.ndarray) -> np.ndarray:
         return expand_csr(self.indptr, self.preds, states)
@@ -719,18 +890,28 @@ def backward(
         seen &= allowed
     frontier = np.flatnonzero(seen)
     scratch = np.empty(seen.size, dtype=np.int32)
+    kern = getattr(graph, "kernel", None)
+    if kern is not None:
+        frontier = frontier.astype(np.int32)  # (one compiled specialisation: frontiers are int32)
     depth = 0
     count = frontier.size
     while frontier.size:
-        pre = graph.predecessors(frontier)
-        keep = ~seen[pre]
-        if allowed is not None:
-            keep &= allowed[pre]
-        pre = pre[keep]
-        if pre.size == 0:
-            break
-        frontier = _first_occurrences(pre, scratch)
-        seen[frontier] = True
+        if kern is not None:  # the same layers, compiled (the next frontier is written into scratch)
+            k = kern.backward_layer(graph.indptr, graph.preds, frontier, seen,
+                                    seen if allowed is None else allowed, allowed is not None, scratch)
+            if k == 0:
+                break
+            frontier = scratch[:k].copy()
+        else:
+            pre = graph.predecessors(frontier)
+            keep = ~seen[pre]
+            if allowed is not None:
+                keep &= allowed[pre]
+            pre = pre[keep]
+            if pre.size == 0:
+                break
+            frontier = _first_occurrences(pre, scratch)
+            seen[frontier] = True
         count += frontier.size
         depth += 1
         if progress is not None:
