@@ -2,12 +2,15 @@
 
 Every component is made widenable (the joint system with a battery widens only its four extra components): the
 verdicts equal the explicit engine's, every invariant (with negative atoms) is inductive and implies the property
-in the whole state space (brute force), every counterexample replays; with and without group dropping in ``mic``.
+in the whole state space (brute force), every counterexample replays, a widened invariant's certificate validates; with and without group dropping in
+``mic``.
 """
 
 from __future__ import annotations
 
 import itertools
+import tempfile
+from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -17,8 +20,10 @@ from verifier.explicit.controllability import check_controllability
 from verifier.explicit.invariant import check_invariant
 from verifier.model.trace import check_counterexample
 from verifier.result import Verdict
+from verifier.sat.certificate import validate
 from verifier.sat.encoding import atom_holds
-from verifier.sat.ic3 import IC3
+from verifier.sat.engine import result_of
+from verifier.sat.ic3 import IC3, check_ic3
 from verifier.sat.problem import make_problem
 
 
@@ -56,6 +61,12 @@ def test_widened_ic3_agrees_with_the_explicit_engine(m, data, wide_mic):
             assert verdict is expected
             if verdict is Verdict.PASS:
                 _holds_everywhere(pr, info)
+                if any(q < 0 for cb in info for _c, q in cb):  # a widened invariant: its certificate validates
+                    with tempfile.TemporaryDirectory() as tmp:
+                        path = Path(tmp) / "c.json"
+                        er = check_ic3(pr)
+                        result_of(pr, er, certificate_path=path, predicate=pred)
+                        assert validate(path).valid
             else:
                 cex = pr.counterexample(pr.encoding.replay(info))
                 assert check_counterexample(cex, comps, predicate=pr.predicate)

@@ -229,7 +229,8 @@ def certificate_dict(
         a = comps[c]
         return [a.name, a.states[q], value]
 
-    clauses = [[lit(c, q, False) for c, q in sorted(cube)] for cube in proof.cubes]
+    # a negative atom (c, ~q) of a cube (IC3's group widening) is the clause literal "c in q"
+    clauses = [[lit(c, q, False) if q >= 0 else lit(c, ~q, True) for c, q in sorted(cube)] for cube in proof.cubes]
     return {
         "format": FORMAT,
         "version": VERSION,
