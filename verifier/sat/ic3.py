@@ -32,6 +32,17 @@ implementation IC3ref (``IC3.cpp``).  IC3 keeps a sequence of frames
   a counterexample to generalisation is *joined* into the cube, or, with
   ``max_ctgs > 0``, blocked first if it is inductive one frame down; then the
   clause is pushed to the highest level where it is still relatively inductive.
+* :meth:`IC3.widen` -- group widening (heuristic) for the components an
+  encoding names in ``widen_components`` (the joint system with a battery:
+  manager, whereabouts, both battery bounds): a learnt cube's atom
+  ``(c, q)`` becomes the negative atoms "``c`` not in ``q'``" of every other
+  state, and the unsat core of one consecution query keeps only the needed
+  ones, so a lemma blocks "``c`` in a set of states" (an interval of the
+  battery counter) instead of one state at a time.  Cubes then hold negative
+  atoms ``(c, ~q)`` (:func:`verifier.sat.encoding.negated_atom`).  It turned
+  fig6_3's battery passes from ``unknown`` after 400 s into proofs in about
+  10 s (``docs/benchmarks.md``); ``wide_mic`` (off, measured no better) drops
+  whole groups inside ``mic`` on the widened cube instead.
 * :meth:`IC3.propagate` -- clause pushing: a clause of ``F_i`` whose primed
   copy follows from ``F_i ∧ T`` moves to ``F_{i+1}``.
 
@@ -51,6 +62,10 @@ the clause of a cube is the disjunction of its negated atoms.
 
 Limitations (roughly in descending order)
 ------------------------------------------
+* Widening depends on the variable numbering like the rest of IC3: the same
+  battery pass took 8 s or 33 s after a change of the order clauses were
+  built in; the engine's sub-product lemmas made it not converge (the battery
+  runner leaves them out).
 * Predecessor lifting is structural and per event (:meth:`IC3.lift_predecessor`):
   a component is either fixed or free in a cube, never "in one of these
   states", so a lifted cube can be larger than necessary (no core-based
@@ -83,6 +98,7 @@ from pysat.solvers import Solver
 
 from ..errors import VerifierError
 from ..result import Proof
+from .encoding import atom_holds, negated_atom
 from .lemmas import NO_LEMMAS, Lemmas
 from .problem import SafetyProblem
 from .solver import DEFAULT_SOLVER, EngineResult, Timeout, solve_until
@@ -128,6 +144,11 @@ class IC3:
         Drop low-activity atoms first (IC3ref's literal order); else atom order.
     lift : bool
         Lift predecessors to cubes (:meth:`lift_predecessor`, heuristic).
+    widen : bool
+        Widen the atoms of the encoding's ``widen_components`` in learnt
+        cubes to sets of states (:meth:`widen`, heuristic); without such
+        components (every encoding but the joint system with a battery) it
+        does nothing.
     """
 
     def __init__(
@@ -143,10 +164,14 @@ class IC3:
         ctg_depth: int = 1,
         activity: bool = True,
         lift: bool = True,
+        widen: bool = True,
+        wide_mic: bool = False,
         progress: Callable[[Progress], None] | None = None,
     ):
         self.problem = problem
         self.lift = lift
+        self.widen_components = frozenset(getattr(problem.encoding, "widen_components", ())) if widen else frozenset()
+        self.wide_mic = wide_mic
         self.progress = progress
         self._t0 = time.monotonic()
         self.enc = enc = problem.encoding
@@ -172,7 +197,8 @@ class IC3:
         self.solvers: list[Solver] = []
         self.frames: list[list[frozenset]] = [[]]  # frames[i]: cubes blocked at level i (delta)
         self.k = 0
-        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0, "ctgs": 0, "joins": 0}
+        self.stats = {"queries": 0, "obligations": 0, "learnt": 0, "mic_drops": 0, "pushed": 0, "ctgs": 0, "joins": 0,
+                      "widened": 0, "widen_values_dropped": 0}
         self._act = itertools.count()
         lift = enc.constants() + enc.valid(0) + pdefs + [enc.clause_lits(cb, 0) for cb in self.lemmas]
         self.lifter = Solver(name=solver, bootstrap_with=lift)
@@ -204,7 +230,8 @@ class IC3:
         return r
 
     def _contains_init(self, cube) -> bool:
-        return all(self.init[c] == q for c, q in cube)
+        init = self.init
+        return all(init[c] == q if q >= 0 else init[c] != ~q for c, q in cube)
 
     def _state_cube(self, arr, t: int) -> frozenset:
         return frozenset(enumerate(self.enc.state_at(arr, t)))
@@ -286,7 +313,7 @@ class IC3:
         if not self._contains_init(g):
             return g
         for a in sorted(cube):
-            if self.init[a[0]] != a[1]:
+            if not atom_holds(self.init, a):
                 return g | {a}
         raise AssertionError("IC3: cube contains the initial state")  # pragma: no cover
 
@@ -312,7 +339,97 @@ class IC3:
 
     def generalize(self, level: int, cube: frozenset, core: frozenset) -> frozenset:
         """A small sub-cube of ``cube`` whose clause is inductive relative to ``F_{level-1}``."""
-        return self.mic(level - 1, self._fix_init(core, cube), 1)
+        g = self._fix_init(core, cube)
+        if self.wide_mic and self.widen_components:
+            return self.mic_groups(level - 1, self.widen(level - 1, g), 1)
+        g = self.mic(level - 1, g, 1)
+        return self.widen(level - 1, g)
+
+    def mic_groups(self, level: int, cube: frozenset, depth: int) -> frozenset:
+        """:meth:`mic` over whole components: drop every atom of one component at a time (group dropping).
+
+        For a widened cube (:meth:`widen`) a component has several negative
+        atoms; they are dropped together, and the unsat core of each
+        successful attempt (and the joins of :meth:`ctg_down`, which keep
+        only the atoms a CTG satisfies) widens the remaining sets further.
+        """
+        act = self.activity
+        groups: dict[int, list] = {}
+        for a in sorted(cube):
+            groups.setdefault(a[0], []).append(a)
+        order = sorted(groups, key=lambda c: (min(act.get(a, 0.0) for a in groups[c]), c))
+        fails = 0
+        i = 0
+        while i < len(order) and len(order) > 1 and fails < self.mic_attempts:
+            c = order[i]
+            head = [a for d in order[:i] for a in groups[d]]
+            cand = head + [a for d in order[i + 1:] for a in groups[d]]
+            if self._contains_init(cand):
+                i += 1
+                continue
+            ok, got = self.ctg_down(level, cand, len(head), depth)
+            if ok:
+                keep = set(got)
+                order = [d for d in order if d != c]
+                for d in order:
+                    groups[d] = [a for a in groups[d] if a in keep]
+                order = [d for d in order if groups[d]]
+                self.stats["mic_drops"] += 1
+                fails = 0
+            else:
+                fails += 1
+                i += 1
+        return frozenset(a for d in order for a in groups[d])
+
+    def widen(self, level: int, cube: frozenset) -> frozenset:
+        """Widen the one-hot groups of ``cube`` (inductive relative to ``F_level``) to sets of states.
+
+        Group widening (heuristic): every positive atom ``(c, q)`` of a
+        component in the encoding's ``widen_components`` is replaced by the
+        negative atoms "``c`` is not in ``q'``" of every other state ``q'``
+        (the same cube under the one-hot validity), and one consecution query
+        keeps only the atoms in its unsat core: the component is then "in one
+        of the states whose negative atom was dropped" (for the battery
+        counter typically an interval, "low <= k").  The result is inductive
+        relative to ``F_level``, excludes the initial state and contains the
+        input cube; if no value was dropped, the input cube is returned.
+        """
+        W = self.widen_components
+        if not W or not any(c in W and q >= 0 for c, q in cube):
+            return cube
+        sizes = self.enc.sizes
+        wide = set()
+        for c, q in cube:
+            if c in W and q >= 0:
+                wide.update(negated_atom(c, r) for r in range(sizes[c]) if r != q)
+            else:
+                wide.add((c, q))
+        wide = frozenset(wide)
+        ok, core = self.consecution(level, wide)
+        if not ok:  # pragma: no cover - equivalent to an inductive cube under the one-hot validity
+            return cube
+        got = self._fix_init(core, wide)
+        if not got:  # pragma: no cover - an empty cube would block every state
+            return cube
+        # fewer values dropped than atoms added back: keep the positive atom (same states, shorter clause)
+        out = set()
+        for c, q in cube:
+            if c in W and q >= 0:
+                negs = {a for a in got if a[0] == c}
+                if len(negs) >= sizes[c] - 1:
+                    out.add((c, q))
+                else:
+                    out |= negs
+                    self.stats["widen_values_dropped"] += sizes[c] - 1 - len(negs)
+            elif (c, q) in got:
+                out.add((c, q))
+        if out == cube:
+            return cube
+        out = frozenset(out)
+        if self._contains_init(out):  # pragma: no cover - got excludes it and out has the same states
+            return cube
+        self.stats["widened"] += 1
+        return out
 
     def mic(self, level: int, cube: frozenset, depth: int) -> frozenset:
         """Drop atoms of ``cube`` (inductive relative to ``F_level``) while it stays so.
@@ -385,7 +502,8 @@ class IC3:
             state = dict(ctg)
             joined = []
             for idx, (c, q) in enumerate(cube):
-                if state.get(c) == q:
+                r = state.get(c)
+                if (r == q) if q >= 0 else (r is not None and r != ~q):
                     joined.append((c, q))
                 elif idx < keep_to:
                     return False, cube
@@ -450,9 +568,24 @@ class IC3:
                 push(_Obligation(ob.cube, lv + 1, ob.depth, ob.succ, ob.event))
 
     def _blocked(self, cube: frozenset, level: int) -> bool:
+        if self.widen_components:
+            pos = {c: q for c, q in cube if q >= 0}
+
+            def implied(other) -> bool:  # every state of ``cube`` is in ``other``
+                for c, q in other:
+                    r = pos.get(c)
+                    if q >= 0:
+                        if r != q:
+                            return False
+                    elif (r is None or r == ~q) and (c, q) not in cube:
+                        return False
+                return True
+        else:
+            def implied(other) -> bool:
+                return other <= cube
         for i in range(level, len(self.frames)):
             for other in self.frames[i]:
-                if other <= cube:
+                if implied(other):
                     return True
         for other in self.lemmas:
             if other <= cube:
@@ -536,6 +669,7 @@ def check_ic3(
     max_ctgs: int = 0,
     ctg_depth: int = 1,
     activity: bool = True,
+    widen: bool = True,
     progress: Callable[[Progress], None] | None = None,
 ) -> EngineResult:
     """Prove ``problem.good`` invariant with IC3, or find a counterexample.
@@ -563,6 +697,7 @@ def check_ic3(
         max_ctgs=max_ctgs,
         ctg_depth=ctg_depth,
         activity=activity,
+        widen=widen,
         progress=progress,
     )
     try:
