@@ -196,26 +196,44 @@ def causal_order(components: Sequence[Automaton], events):
     """
     from collections import deque
 
-    succ: dict[str, set[str]] = {}
-    for a in components:  # per event column: the events defined in some target state of it (numpy, no
-        names = a.event_names  # loop over transitions: profisafe's EFA at MAXSEQNO = 20 has 10^5 of them)
+    # The precedence graph as one boolean matrix over the union of the alphabets, filled per
+    # event column with numpy (no loop over transitions, none over the events a column reaches:
+    # profisafe's EFA at MAXSEQNO = 20 has 10^5 transitions and 723 automata over 3,132 events,
+    # and a set of event names per column cost 25 s there).
+    gid: dict[str, int] = {}
+    for a in components:
+        for e in a.event_names:
+            gid.setdefault(e, len(gid))
+    names = list(gid)
+    succ = np.zeros((len(gid), len(gid)), dtype=bool)
+    for a in components:
+        if not a.n_events:
+            continue
+        cols = np.array([gid[e] for e in a.event_names], dtype=np.int64)
         defined = a.delta >= 0
         for j in range(a.n_events):
             col = a.delta[:, j]
             targets = np.unique(col[col >= 0])
             if targets.size:
-                succ.setdefault(names[j], set()).update(names[k] for k in np.flatnonzero(defined[targets].any(axis=0)))
+                succ[cols[j], cols[defined[targets].any(axis=0)]] = True
     dist = {}
     for ev in events:
         if all(components[c].step(components[c].initial, ev.name) is not None for c in ev.participants):
             dist[ev.name] = 0
+    seen = np.zeros(len(gid), dtype=bool)
+    for x in dist:
+        if x in gid:
+            seen[gid[x]] = True
     queue = deque(dist)
     while queue:
         x = queue.popleft()
-        for y in succ.get(x, ()):
-            if y not in dist:
-                dist[y] = dist[x] + 1
-                queue.append(y)
+        if x not in gid:
+            continue
+        new = np.flatnonzero(succ[gid[x]] & ~seen)
+        seen[new] = True
+        for k in new:
+            dist[names[k]] = dist[x] + 1
+            queue.append(names[k])
     first = {ev.name: i for i, ev in enumerate(events)}
     return sorted(events, key=lambda ev: (dist.get(ev.name, len(first) + 1), first[ev.name]))
 
