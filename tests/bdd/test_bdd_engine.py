@@ -222,3 +222,14 @@ def test_the_causal_event_order_equals_its_transition_by_transition_definition(m
     from verifier.bdd.encoding import causal_order
     enc = Encoding(m.components)
     assert [ev.name for ev in causal_order(m.components, enc.events)] == _causal_reference(m.components, enc.events)
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(models())
+def test_the_causal_order_of_the_live_events_equals_its_definition(m):
+    """As the encoding calls it: events never enabled are left out, yet still edges of the graph."""
+    from verifier.bdd.encoding import causal_order
+    enc = Encoding(m.components)
+    live = [ev for ev in enc.events if not ev.never]
+    assert [ev.name for ev in enc.causal] == _causal_reference(m.components, live)
+    assert [ev.name for ev in causal_order(m.components, live[::-1])] == _causal_reference(m.components, live[::-1])

@@ -281,6 +281,10 @@ def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events
     xs = [enc.x[c] for c in order]
     memo: dict = {}
     images = 0
+    # Skipping an event that has been fired on a subset of q already holding every state of q
+    # where it is enabled is exact for images (an image depends only on the states in the
+    # guard); for any other step only a repeated firing on the same set is skipped.
+    forward = step == enc.image
 
     def split(p, w, k):
         if not xs[k]:
@@ -304,10 +308,15 @@ def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events
             return hit[0]
         q = split(p, w, k)
         evs = top[k]
+        fired = [None] * len(evs)  # per event, q when it was last fired (its image is in q since)
         changed = bool(evs)
         while changed:
             changed = False
-            for ev in evs:
+            for i, ev in enumerate(evs):
+                last = fired[i]
+                if last is not None and (last == q or (forward and (q & ev.guard) <= last)):
+                    continue  # nothing new for it: Img_e(q) = Img_e(q & guard_e) <= Img_e(last) <= q
+                fired[i] = q
                 img = step(q, ev)
                 images += 1
                 if w is not None:
