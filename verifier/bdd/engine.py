@@ -281,10 +281,21 @@ def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events
     xs = [enc.x[c] for c in order]
     memo: dict = {}
     images = 0
-    # Skipping an event that has been fired on a subset of q already holding every state of q
-    # where it is enabled is exact for images (an image depends only on the states in the
-    # guard); for any other step only a repeated firing on the same set is skipped.
-    forward = step == enc.image
+    # An event is not fired when q holds no state of its *domain* (image: its guard; preimage:
+    # its targets, the image of every state), or when it was fired already on a subset of q
+    # holding every state of q in its domain: step_e(q) = step_e(q & dom_e) for these two
+    # steps, so both skips are exact. For any other step only a repeat on the same set is skipped.
+    domains: dict = {}
+
+    def domain(ev):
+        if step == enc.image:
+            return ev.guard
+        if step == enc.preimage:
+            d = domains.get(ev.name)
+            if d is None:
+                d = domains[ev.name] = enc.image(enc.true, ev)
+            return d
+        return None
 
     def split(p, w, k):
         if not xs[k]:
@@ -314,8 +325,14 @@ def saturate(enc: Encoding, run: Run, start, step, within, phase: str, *, events
             changed = False
             for i, ev in enumerate(evs):
                 last = fired[i]
-                if last is not None and (last == q or (forward and (q & ev.guard) <= last)):
-                    continue  # nothing new for it: Img_e(q) = Img_e(q & guard_e) <= Img_e(last) <= q
+                if last is not None and last == q:
+                    continue
+                dom = domain(ev)
+                if dom is not None:
+                    qd = q & dom
+                    if qd == false or (last is not None and qd <= last):
+                        fired[i] = q
+                        continue  # nothing new for it: step_e(q) = step_e(q & dom_e) <= step_e(last) <= q
                 fired[i] = q
                 img = step(q, ev)
                 images += 1
