@@ -233,3 +233,17 @@ def test_the_causal_order_of_the_live_events_equals_its_definition(m):
     live = [ev for ev in enc.events if not ev.never]
     assert [ev.name for ev in enc.causal] == _causal_reference(m.components, live)
     assert [ev.name for ev in causal_order(m.components, live[::-1])] == _causal_reference(m.components, live[::-1])
+
+
+@settings(max_examples=40, **SETTINGS)
+@given(models())
+def test_the_causal_order_with_sparse_precedence_rows_equals_its_definition(m):
+    """Above ``DENSE_PRECEDENCE`` cells the precedence rows are sets: the same order."""
+    from unittest import mock
+
+    import verifier.bdd.encoding as encoding
+    enc = Encoding(m.components)
+    live = [ev for ev in enc.events if not ev.never]
+    with mock.patch.object(encoding, "DENSE_PRECEDENCE", 0):
+        got = [ev.name for ev in encoding.causal_order(m.components, live)]
+    assert got == _causal_reference(m.components, live)

@@ -83,6 +83,10 @@ __all__ = ["ORDERINGS", "variable_order", "event_span", "EventRelation", "Encodi
 
 ORDERINGS = ("force", "greedy", "rcm", "model")
 
+#: Cells of the boolean event-precedence matrix of :func:`causal_order` up to which it is
+#: dense (64 MiB); above, a set of event indices per event.
+DENSE_PRECEDENCE = 1 << 26
+
 
 # -- orderings ------------------------------------------------------------------------
 
@@ -196,16 +200,19 @@ def causal_order(components: Sequence[Automaton], events):
     """
     from collections import deque
 
-    # The precedence graph as one boolean matrix over the union of the alphabets, filled per
+    # The precedence graph as a boolean matrix over the union of the alphabets, filled per
     # event column with numpy (no loop over transitions, none over the events a column reaches:
     # profisafe's EFA at MAXSEQNO = 20 has 10^5 transitions and 723 automata over 3,132 events,
-    # and a set of event names per column cost 25 s there).
+    # and a Python set of event names per column cost 11 s there). Above DENSE_PRECEDENCE
+    # cells the rows are sets of event indices, as much memory as the edges.
     gid: dict[str, int] = {}
     for a in components:
         for e in a.event_names:
             gid.setdefault(e, len(gid))
     names = list(gid)
-    succ = np.zeros((len(gid), len(gid)), dtype=bool)
+    n = len(gid)
+    dense = n * n <= DENSE_PRECEDENCE  # else one set of event indices a row (memory of the edges)
+    succ = np.zeros((n, n), dtype=bool) if dense else [set() for _ in range(n)]
     for a in components:
         if not a.n_events:
             continue
@@ -215,7 +222,11 @@ def causal_order(components: Sequence[Automaton], events):
             col = a.delta[:, j]
             targets = np.unique(col[col >= 0])
             if targets.size:
-                succ[cols[j], cols[defined[targets].any(axis=0)]] = True
+                hit = cols[defined[targets].any(axis=0)]
+                if dense:
+                    succ[cols[j], hit] = True
+                else:
+                    succ[cols[j]].update(hit.tolist())
     dist = {}
     for ev in events:
         if all(components[c].step(components[c].initial, ev.name) is not None for c in ev.participants):
@@ -229,7 +240,8 @@ def causal_order(components: Sequence[Automaton], events):
         x = queue.popleft()
         if x not in gid:
             continue
-        new = np.flatnonzero(succ[gid[x]] & ~seen)
+        row = succ[gid[x]]
+        new = np.flatnonzero(row & ~seen) if dense else np.array(sorted(k for k in row if not seen[k]), dtype=np.int64)
         seen[new] = True
         for k in new:
             dist[names[k]] = dist[x] + 1
