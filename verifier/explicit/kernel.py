@@ -379,16 +379,21 @@ def insert_dense(dmap, size, keys, ids, is_new, first_wins, prefound):
     return npro
 
 
-_DEBRUIJN = np.array([0, 1, 48, 2, 57, 49, 28, 3, 61, 58, 50, 42, 38, 29, 17, 4, 62, 55, 59, 36, 53, 51, 43, 22,
-                      45, 39, 33, 30, 24, 18, 12, 5, 63, 47, 56, 27, 60, 41, 37, 16, 54, 35, 52, 21, 44, 32, 23, 11,
-                      46, 26, 40, 15, 34, 20, 31, 10, 25, 14, 19, 9, 13, 8, 7, 6], dtype=np.int64)
-_DB = np.uint64(0x03F79D71B4CB0A89)
+@intrinsic
+def _ctz(typingctx, m):
+    """The number of trailing zero bits of the uint64 ``m`` (non-zero): one ``tzcnt`` (LLVM's ``cttz``)."""
+    sig = types.int64(m)
+
+    def codegen(context, builder, signature, args):
+        return builder.cttz(args[0], ir.IntType(1)(1))  # (undefined for 0: never asked)
+
+    return sig, codegen
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _low_bit(m):
     """Index of the lowest set bit of the uint64 ``m`` (non-zero)."""
-    return _DEBRUIJN[np.int64(((m & (~m + np.uint64(1))) * _DB) >> np.uint64(58))]
+    return _ctz(m)
 
 
 @njit(cache=True, nogil=True)

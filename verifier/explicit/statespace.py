@@ -57,8 +57,14 @@ _FIB = np.uint64(0x9E3779B97F4A7C15)  # 2^64 / golden ratio (Fibonacci hashing o
 MAX_STATES = (1 << 31) - 2
 
 
+#: how much :class:`Growable` multiplies its capacity by when full.  4 rather than 2: each growth copies
+#: the stored rows, and the forward search of agv (25.7 million states) spent 0.86 s in those copies when
+#: doubling; the slack costs address space only (its pages are never written until rows are stored)
+_GROWTH = 4
+
+
 class Growable:
-    """An append-only numpy array with amortised doubling (rows of fixed shape)."""
+    """An append-only numpy array with amortised growth by :data:`_GROWTH` (rows of fixed shape)."""
 
     __slots__ = ("_buf", "_n")
 
@@ -85,7 +91,7 @@ class Growable:
         if need > self._buf.shape[0]:
             cap = self._buf.shape[0]
             while cap < need:
-                cap *= 2
+                cap *= _GROWTH
             new = np.empty((cap,) + self._buf.shape[1:], dtype=self._buf.dtype)
             new[: self._n] = self._buf[: self._n]
             self._buf = new
@@ -97,7 +103,9 @@ class Growable:
 
     @property
     def nbytes(self) -> int:
-        return self._buf.nbytes
+        """Bytes of the stored rows: the slack past them is address space never written (``np.empty`` of a
+        large buffer maps its pages only when they are first touched), so it is not counted."""
+        return self._n * (self._buf.nbytes // max(self._buf.shape[0], 1))
 
     def trim(self) -> np.ndarray:
         """Return a compact copy and release the slack."""
