@@ -331,3 +331,21 @@ def test_one_pass_kernel_stops_at_the_id_limit_as_numpy(monkeypatch, index):
         _mode(monkeypatch, mode)
         with pytest.raises(OverflowError):
             explore(sp, record_edges="reverse", chunk=7)
+
+
+@pytest.mark.parametrize("words", [1, 2, 3])
+def test_enabled_counts_every_bit(words):
+    """The per-event counts (the lowest set bit by ``tzcnt``) on every bit position, one word and several."""
+    rng = np.random.default_rng(18 + words)
+    all_ev = rng.integers(0, 2**63, size=words, dtype=np.int64).view(np.uint64) | np.uint64(1)
+    all_ev[-1] |= np.uint64(1) << np.uint64(63)
+    nb = 3
+    en = np.empty((nb, words), np.uint64)
+    counts = np.zeros(64 * words, np.int64)
+    m = kernel_mod.enabled_counts(np.zeros((nb, 0), np.uint8), np.arange(nb, dtype=np.int64), np.zeros(0, np.int64),
+                                  np.zeros((0, words), np.uint64), all_ev, en, counts)
+    bits = np.array([(int(all_ev[j // 64]) >> (j % 64)) & 1 for j in range(64 * words)])
+    assert (counts == nb * bits).all()
+    assert m == nb * int(bits.sum())
+    assert (en == all_ev[None, :]).all()
+

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from verifier.explicit.statespace import AdaptiveIndex, DenseIndex, HashIndex, Layout, make_index
+from verifier.explicit.statespace import AdaptiveIndex, DenseIndex, Growable, HashIndex, Layout, make_index
 
 
 @given(st.lists(st.integers(1, 300), min_size=1, max_size=40), st.integers(0, 2**32))
@@ -129,3 +129,15 @@ def test_adaptive_index_switches_to_dense_without_changing_an_id(seed):
 def test_make_index_keeps_large_sparse_spaces_off_the_dense_map():
     assert isinstance(make_index(Layout([1 << 13, 1 << 12])), AdaptiveIndex)  # 2^25 slots
     assert isinstance(make_index(Layout([1 << 12, 1 << 12])), DenseIndex)  # 2^24 slots: at once
+
+
+def test_growable_grows_and_counts_stored_rows():
+    g = Growable((2,), np.int32, capacity=16)
+    for i in range(10):
+        g.append(np.full((7, 2), i, np.int32))
+    assert len(g) == 70 and (g.view()[::7, 0] == np.arange(10)).all()
+    assert g.nbytes == 70 * 2 * 4
+    buf = g.reserve(100)
+    assert buf.shape[0] >= 170
+    g.commit(0)
+    assert (g.trim() == g.view()).all() and g.nbytes == 70 * 8
