@@ -111,7 +111,7 @@ def test_the_replan_property_file_loads():
 
 
 def test_sat_says_not_implemented():
-    for kind, engine in (("mission-reachable", "sat"), ("no-stall", "sat")):
+    for kind, engine in (("no-stall", "sat"),):  # mission-reachable: tests/mission/test_energy_reachable_sat.py
         out = check_mission(AUV / "auv.wmod", AUV / "manager.toml", MISSION, kind, engine=engine, battery="14.7",
                             consumption=str(CONSUMPTION))
         assert out.error is not None and "not implemented" in out.error

@@ -48,13 +48,14 @@ Kinds
                                   exhausted battery issue nothing and are not stalls
     ============================  ===========================================================
 
-    ``engine = "sat"``: ``energy-safe`` and ``mission-invariant`` run on the
-    SAT encoding of :mod:`verifier.mission.energy_encoding`
+    ``engine = "sat"``: ``energy-safe``, ``mission-invariant`` and
+    ``mission-reachable`` run on the SAT encoding of
+    :mod:`verifier.mission.energy_encoding`
     (:mod:`verifier.checks.mission_replan_sat`); ``replan-feasible``,
     ``mission-nonblocking`` and ``nominal-completion`` are not state
     properties and run on the explicit engine (``delegated``);
-    ``mission-reachable`` and ``no-stall`` with a battery on the SAT engine are
-    an error saying "not implemented".
+    ``no-stall`` with a battery on the SAT engine is an error saying "not
+    implemented".
 
 Evidence
     A failure carries the shortest trace with, at every step, the plan being
@@ -101,7 +102,7 @@ __all__ = ["REPLAN_KINDS", "uses_battery", "run_replan_check", "replan_system", 
 REPLAN_KINDS = ("energy-safe", "replan-feasible", "mission-reachable", "mission-nonblocking", "mission-invariant",
                 "nominal-completion", "no-stall")
 #: The kinds with a battery the SAT engine decides itself (:mod:`verifier.checks.mission_replan_sat`).
-SAT_BATTERY_KINDS = ("energy-safe", "mission-invariant")
+SAT_BATTERY_KINDS = ("energy-safe", "mission-invariant", "mission-reachable")
 #: Kinds with a battery that are not state properties: with ``engine = "sat"`` they run on the explicit engine.
 DELEGATED_KINDS = ("replan-feasible", "mission-nonblocking", "nominal-completion")
 SPURIOUS_NOTE = "not replayed: no choice of consumptions inside the tolerance realises the trace"

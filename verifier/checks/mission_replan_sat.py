@@ -79,9 +79,11 @@ from ..mission.energy_encoding import (
     need_levels,
 )
 from ..mission.replan import ReplanGraph
-from ..mission.setup import nominal_events, option, option_error
+from ..sat.formula import f_not
+from ..mission.setup import allowed_events, nominal_events, option, option_error
 from ..result import Result, Verdict
-from .mission_replan import CANDIDATES, SAT_BATTERY_KINDS, battery_failure, replan_setup
+from .mission_replan import (CANDIDATES, SAT_BATTERY_KINDS, battery_counterexample, battery_failure,
+                             replan_setup, replay_battery, witness_steps)
 from .mission_sat import certified_proof, sat_options
 from .outcome import Outcome
 
@@ -140,16 +142,28 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
     try:
         setup, build, _key = replan_setup(spec, model, ctx, ctx.progress)
         nominal = nominal_events(spec, setup)
-        via = "any"  # as on the explicit engine: every event, faults included
+        names = None
+        if spec.kind == "mission-reachable":  # as on the explicit engine: nominal events by default
+            via = option(spec, "via", "nominal", ("nominal", "any"))
+            allowed, names = allowed_events(spec, setup, via, nominal)
+        else:
+            via, allowed = "any", None  # as on the explicit engine: every event, faults included
         t_enc = time.monotonic()
         system = build()
-        enc = EnergyEncoding(system)
+        enc = EnergyEncoding(system, allowed)
     except LimitReached as exc:
         return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, time.monotonic() - t0, reason=str(exc)))
     details: dict = {"via": via, "energy": system.describe()}
     text = None
     if spec.kind == "energy-safe":
         good = energy_safe_formula(enc)
+    elif spec.kind == "mission-reachable":
+        text = option(spec, "goal", "goal == plan")
+        try:
+            good = f_not(battery_predicate_formula(enc, text))
+        except ModelError as exc:
+            raise option_error(spec, f"goal: {exc.reason}") from None
+        details["goal"] = text
     else:
         text = spec.options.get("predicate")
         if isinstance(text, list):
@@ -177,6 +191,9 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
                                               details={**details, **r.details}))
         return out
 
+    if spec.kind == "mission-reachable":
+        return finish(*_reachable(spec, ctx, setup, system, enc, problem, er, text, names, nominal, opts, deadline,
+                                  details, t0, via))
     if er.verdict is Verdict.FAIL:
         return finish(_failure(spec, setup, system, enc, problem, er.run, text, nominal, opts, deadline,
                                bool(er.stats.get("shortest", True))))
@@ -188,6 +205,95 @@ def run_replan_sat(spec, model, ctx, t0: float) -> Outcome:
         return finish(Outcome(spec, Result(Verdict.PASS, 0, 0, time.monotonic() - t0, details=details)), proof)
     return finish(Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, time.monotonic() - t0, reason=er.reason,
                                        details=details)))
+
+
+def _reachable(spec, ctx, setup, system, enc, problem, er, text, names, nominal, opts, deadline, details, t0, via):
+    """``mission-reachable`` with a battery on SAT: ``(outcome, proof)``.
+
+    The engine ran on "not goal".  Its trace (the shortest: BMC, or IC3's shortened) is a candidate witness: re-checked
+    for exact energy, then replayed by the battery simulator (claim ``reached``), as the explicit engine's witness
+    (:func:`verifier.checks.mission_replan.witness_steps`, ``details.witness_trace``).  A candidate that no choice
+    of consumptions realises is blocked and BMC asked again (up to ``CANDIDATES`` traces); none realisable:
+    ``unknown``.  "Not goal" proved (an IC3 invariant, its certificate validated by the independent checker): the
+    goal is unreachable, ``fail``; any other proof, or a certificate that does not validate: not a verdict.
+    """
+    claim = {"kind": "reached", "goal": text, "allowed": names, "restricted_from": 0}
+
+    def judge(g):
+        s = g.n_states - 1
+        cex, exact, bad = battery_counterexample("reached", setup, system, g, s, f"the goal '{text}' is reached",
+                                                 claim)
+        if bad is not None:
+            return Outcome(spec, Result(Verdict.PASS, 0, 0, details={}),
+                           error=f"internal error: the witness does not replay on the automata ({bad})")
+        if exact is None:
+            return None
+        d = dict(witness_length=len(cex.trace.steps), witness=[st.event for st in cex.trace.steps],
+                 witness_replans=cex.extra["replans"], witness_energy_exact=cex.extra["energy_exact"],
+                 witness_trace={**witness_steps(cex), "claim": claim})
+        if not getattr(setup, "replay", True):
+            return Outcome(spec, Result(Verdict.PASS, 0, 0, details=d))
+        ok, msg = replay_battery(setup, system, cex, nominal)
+        d["witness_replayed"] = ok
+        res = Result(Verdict.PASS, 0, 0, details=d)
+        if not ok:
+            return Outcome(spec, res, error=f"internal error: the reference simulator refuted the witness ({msg})",
+                           replayed=False, replay_message=msg)
+        return Outcome(spec, res, replayed=True, replay_message=msg)
+
+    if er.verdict is Verdict.FAIL:
+        out = judge(run_graph(enc, er.run))
+        tried = 1
+        if out is None:
+            out, n = _search_with(enc, problem, len(er.run.events), opts.depth, [er.run.states[-1]], CANDIDATES - 1,
+                                  opts, deadline, judge)
+            tried += n
+        if out is None:
+            return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, details={"witnesses_rechecked": tried},
+                                        reason=f"the goal '{text}' is reached in the abstraction, but none of the "
+                                               f"{tried} witnesses re-checked is realisable with the exact "
+                                               f"consumptions (resolution {system.energy.resolution}): refine the "
+                                               "resolution")), None
+        r = out.result
+        return replace(out, result=replace(r, details={**r.details, "witnesses_rechecked": tried,
+                                                       "shortest": bool(er.stats.get("shortest", True)) and tried == 1})), None
+    if er.verdict is Verdict.PASS:
+        if er.proof is None or er.proof.kind != "invariant":
+            return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, details={},
+                                        reason=f"'not goal' proved by {er.method} without an inductive invariant: "
+                                               "an unreachable goal needs a certified IC3 proof (method ic3 or "
+                                               "auto)")), None
+        import tempfile
+        from pathlib import Path
+
+        from ..mission.energy_certificate import energy_certificate
+        from .proofs import validate_certificate
+
+        with tempfile.TemporaryDirectory() as tmp:
+            c = ctx if ctx.certificate_dir is not None else replace(ctx, certificate_dir=tmp)
+            proof = certified_proof(spec, c, problem, er, opts, deadline, details,
+                                    lambda pr, engine: energy_certificate(spec, setup, system, enc, pr, via=via,
+                                                                          nominal=nominal, predicate=text,
+                                                                          engine=engine), what="battery")
+            try:
+                v = validate_certificate(proof.certificate, solver=None,
+                                         timeout=None if deadline is None else max(deadline - time.monotonic(), 1.0))
+            except LimitReached as exc:
+                return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, details={},
+                                            reason=f"the goal is unreachable (IC3), but the certificate's check "
+                                                   f"stopped: {exc}")), None
+            details["certificate_validated"] = v.valid
+            if ctx.certificate_dir is None:
+                proof = replace(proof, certificate=None)
+            else:
+                proof = replace(proof, certificate=str(Path(proof.certificate)))
+        if not v.valid:
+            return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, details={}),
+                           error=f"internal error: the certificate of the unreachable goal does not validate "
+                                 f"({v.message})"), None
+        return Outcome(spec, Result(Verdict.FAIL, 0, 0, reason="the goal is unreachable (proved)",
+                                    details={})), proof
+    return Outcome(spec, Result(Verdict.UNKNOWN, 0, 0, reason=er.reason, details={})), None
 
 
 def _ic3_first(problem, opts, deadline, progress):
@@ -263,9 +369,19 @@ def _failure(spec, setup, system, enc, problem, run, text, nominal, opts, deadli
 
 
 def _search(spec, setup, system, enc, problem, k, kmax, blocked, budget, text, nominal, opts, deadline):
-    """BMC from depth ``k`` for a realisable trace to a bad state of ``problem``; ``(outcome or None, traces tried)``.
+    """BMC from depth ``k`` for a realisable trace to a bad state of ``problem``; ``(outcome or None, traces tried)``."""
+    def judge(g):
+        nxt = _outcome_of(spec, setup, system, g, text, nominal, {"shortest": False})
+        return nxt if nxt.result is not None and nxt.result.verdict is not Verdict.UNKNOWN else None
 
-    A spurious trace's final state is blocked at its depth (guarded: it stays possible deeper).
+    return _search_with(enc, problem, k, kmax, blocked, budget, opts, deadline, judge)
+
+
+def _search_with(enc, problem, k, kmax, blocked, budget, opts, deadline, judge):
+    """BMC from depth ``k`` for a trace to a bad state of ``problem`` that ``judge`` (its one-path graph -> outcome
+    or None) accepts; ``(outcome or None, traces tried)``.
+
+    A rejected trace's final state is blocked at its depth (guarded: it stays possible deeper).
     """
     from ..sat.bmc import Unrolling
     from ..sat.solver import solve_until
@@ -290,8 +406,8 @@ def _search(spec, setup, system, enc, problem, k, kmax, blocked, budget, text, n
                 continue
             tried += 1
             found = enc.run_from(enc.model_array(u.solver.get_model()), k)
-            nxt = _outcome_of(spec, setup, system, run_graph(enc, found), text, nominal, {"shortest": False})
-            if nxt.result is not None and nxt.result.verdict is not Verdict.UNKNOWN:
+            nxt = judge(run_graph(enc, found))
+            if nxt is not None:
                 return nxt, tried
             blocked.append(found.states[-1])
     return None, tried

@@ -4,7 +4,9 @@ Design note
 -----------
 Idea
     A pass of ``energy-safe`` or ``mission-invariant`` with a battery on the
-    SAT engine (:mod:`verifier.checks.mission_replan_sat`) is an IC3
+    SAT engine (:mod:`verifier.checks.mission_replan_sat`), and a fail of
+    ``mission-reachable`` (the goal proved unreachable: the property is "not
+    goal", ``property.predicate`` the goal), is an IC3
     inductive invariant of the encoding of
     :mod:`verifier.mission.energy_encoding`: CNF over atoms ``(component,
     state)`` -- the automata, ``whereabouts`` (``w<code>``), ``battery.low``
@@ -64,7 +66,7 @@ from .setup import option_list, option_path
 __all__ = ["ENERGY_SAT_KINDS", "energy_certificate", "validate_energy"]
 
 #: The kinds with a battery whose SAT proofs carry a certificate.
-ENERGY_SAT_KINDS = ("energy-safe", "mission-invariant")
+ENERGY_SAT_KINDS = ("energy-safe", "mission-invariant", "mission-reachable")
 
 
 def energy_certificate(spec, setup, system, enc, proof, *, via, nominal, predicate, engine) -> dict:
@@ -138,6 +140,7 @@ def validate_energy(oc: OpenCertificate | str | Path, *, model=None, solver=None
     from ..formats.mission import read_mission
     from ..formats.policy import load_policy
     from .energy import EnergyModel
+    from ..sat.formula import f_not
     from .energy_encoding import (
         EnergyEncoding,
         battery_predicate_formula,
@@ -197,8 +200,10 @@ def validate_energy(oc: OpenCertificate | str | Path, *, model=None, solver=None
             good = energy_safe_formula(enc)
         else:
             if not isinstance(prop.get("predicate"), str):
-                raise CertificateError(f"{path}: a mission-invariant certificate needs a predicate")
+                raise CertificateError(f"{path}: a {kind} certificate needs a predicate")
             good = battery_predicate_formula(enc, prop["predicate"])
+            if kind == "mission-reachable":  # the goal proved unreachable: "not goal" is the invariant's property
+                good = f_not(good)
     except (VerifierError, KeyError, ValueError, UnicodeDecodeError) as exc:
         if isinstance(exc, CertificateError):
             raise
