@@ -22,13 +22,27 @@ Idea
                          low bound at least the safe level of the       FAIL = a realisable BMC trace
                          (variant, whereabouts) (the explicit table)
     mission-invariant    the predicate, in every plan variant           as energy-safe
+    mission-reachable    not the goal (``via`` nominal by default:      PASS = a realisable witness, replayed
+                         the encoding allows only the controllable      (claim ``reached``); FAIL = "not
+                         and nominal events)                            goal" proved by IC3, its certificate
+                                                                        validated at run time; else unknown
     ===================  =============================================  =====================================
 
     ``replan-feasible``, ``mission-nonblocking`` and ``nominal-completion``
     ask for paths from every reachable state (not state properties): with
     ``engine = "sat"`` they run on the explicit engine and say so
-    (``delegated``).  ``mission-reachable`` and ``no-stall`` with a battery
-    are not encoded: an error saying "not implemented".
+    (``delegated``).  ``no-stall`` with a battery is not encoded: an error
+    saying "not implemented".
+
+    ``mission-reachable``: the engine's trace to the goal is a candidate
+    witness, re-checked for exact energy and replayed by the battery
+    simulator exactly as the explicit engine's (``details.witness_trace``);
+    a candidate no choice of consumptions realises is blocked and BMC asked
+    again (at most ``CANDIDATES`` in all; none realisable: ``unknown``).  An
+    unreachable goal is a ``fail`` only with an IC3 invariant of "not goal"
+    whose certificate (:mod:`verifier.mission.energy_certificate`) the
+    checker validates during the run (written to a temporary folder without
+    a certificate directory); a k-induction proof is ``unknown``.
 
 Evidence
     A counterexample is decoded, every step re-executed on the tables

@@ -80,8 +80,9 @@ Semantics, exactly
 Limitations
     ``replan-feasible``, ``mission-nonblocking`` and ``nominal-completion``
     ask for paths from every reachable state (fixpoints): they are not
-    safety properties and stay with the explicit engine.  ``no-stall`` and
-    ``mission-reachable`` with a battery are not encoded yet.  A phase end
+    safety properties and stay with the explicit engine.  ``no-stall`` with
+    a battery is not encoded yet (``mission-reachable`` is: its goal negated is
+    the invariant, with ``allowed`` the nominal events).  A phase end
     whose manager state has no counterpart in the new variant is an error
     when the encoding is built (the explicit search fails only if it
     reaches it).  The closure of the variants compiles every plan the
