@@ -191,6 +191,7 @@ def test_predecessor_lists_by_counting_equal_the_sorted_ones(monkeypatch, seed):
         graphs.append(ReverseGraph(s, consume=True))
     g0, g1 = graphs
     assert spaces[1].kernel is not None and spaces[1].reverse_edges is None  # (handed over)
+    assert g0.kernel is None and g1.kernel is not None  # (the compiled backward layers run after a compiled search)
     assert np.array_equal(g0.indptr, g1.indptr)
     for v in range(g0.n_states):
         lo, hi = g0.indptr[v], g0.indptr[v + 1]

@@ -789,7 +789,7 @@ class ReverseGraph:
     sort in linear time and :func:`backward` runs its layers compiled.  After a
     search by the compiled forward kernels, ``consume=True`` places the
     recorded chunks by a counting sort instead
-    (:func:`verifier.explicit.kernel.place_sources`, no concatenation), and each
+    (:func:`verifier.explicit.reverse_kernel.place_sources`, no concatenation), and each
     list is in recording order: the same sets, so the same backward search.
     ``events`` restricts the
     graph to the edges labelled with those global event indices.
@@ -798,31 +798,32 @@ class ReverseGraph:
     def __init__(self, space: "StateSpace", events: Sequence[int] | None = None, *, consume: bool = False):
         n = space.n_states
         self.n_states = n
+        packed = None
         if (consume and events is None and getattr(space, "kernel", None) is not None
                 and getattr(space, "_reverse_chunks", None) is not None):
-            # the compiled path: a counting sort by target over the recorded chunks, each released once
-            # placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the lists then
-            # keep the recording order, not sorted
-            kern = space.kernel
+            # after a compiled forward search: the counting sort places the recorded chunks one by one, each
+            # released once placed (no concatenation, no sort: 12 bytes an edge at the peak instead of 16); the
+            # lists then keep the recording order, not sorted
             chunks = space.take_reverse_chunks()
-            counts = np.zeros(n + 1, np.int64)
-            for c in chunks:
-                kern.count_targets(c, counts)
-            self.indptr = np.cumsum(counts)
-            fill = self.indptr[:-1].copy()
-            self.preds = np.empty(int(self.indptr[-1]), np.int32)
-            while chunks:
-                kern.place_sources(chunks.pop(0), fill, self.preds)
-            del fill
-            self.kernel = reverse_kernels(int(self.indptr[-1]))
-            return
-        if space.reverse_edges is not None and events is None:
+            m = sum(int(c.shape[0]) for c in chunks)
+            self.kernel = reverse_kernels(m)
+            if self.kernel is not None:
+                self.indptr = np.zeros(n + 1, np.int64)
+                for c in chunks:
+                    self.kernel.count_targets(c, self.indptr)
+                self.kernel.open_rows(self.indptr)
+                self.preds = np.empty(m, np.int32)
+                while chunks:
+                    self.kernel.place_sources(chunks.pop(0), self.indptr, self.preds)
+                return
+            packed = np.concatenate(chunks) if chunks else np.zeros(0, np.int64)
+        if packed is None and space.reverse_edges is not None and events is None:
             packed = space.reverse_edges
             if consume:
                 space.reverse_edges = None
             else:
                 packed = packed.copy()
-        else:
+        elif packed is None:
             if space.edges is None:
                 raise ValueError("the search did not record edges")
             src, ev, dst = space.edges

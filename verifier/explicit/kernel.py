@@ -89,7 +89,6 @@ __all__ = [
     "insert_word", "insert_dense", "insert_words", "place_word", "place_words", "lookup_word",
     "successors_word", "successors_words", "new_states", "pack_reverse", "threads",
     "lookup_word_par", "lookup_dense_par", "successors_word_par", "enabled_counts", "expand_chunk",
-    "count_targets", "place_sources",
 ]
 
 
@@ -775,20 +774,3 @@ def expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, firs
     return npro, ne
 
 
-# -- predecessor lists by a counting sort of the recorded reverse edges --------------------------------------------
-
-@njit(cache=True, nogil=True)
-def count_targets(packed, counts):
-    """Add the edges ``dst << 32 | src`` of ``packed`` to ``counts[dst + 1]``."""
-    for i in range(packed.shape[0]):
-        counts[(packed[i] >> 32) + 1] += 1
-
-
-@njit(cache=True, nogil=True)
-def place_sources(packed, fill, preds):
-    """Put each edge's ``src`` at ``preds[fill[dst]]`` and advance ``fill[dst]`` (CSR rows in recording order)."""
-    for i in range(packed.shape[0]):
-        v = packed[i]
-        d = v >> 32
-        preds[fill[d]] = np.int32(v & 0xFFFFFFFF)
-        fill[d] += 1

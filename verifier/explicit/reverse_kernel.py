@@ -18,7 +18,9 @@ The kernels here do the same work in linear time:
 * :func:`csr_from_packed`: a counting sort by target (count, prefix sum,
   scatter), then each list sorted in place (lists are short: a few entries).
   The result is exactly the numpy path's: ``indptr`` and the sorted lists,
-  repeated predecessors kept.
+  repeated predecessors kept.  Its passes (:func:`count_targets`,
+  :func:`open_rows`, :func:`place_sources`) also place a compiled forward
+  search's recorded chunks one by one, unsorted (no concatenation).
 * :func:`backward_layer`: one backward layer, marking each new state once and
   writing it to the next frontier.  The set of states of every layer is the
   numpy path's (only their order in the frontier differs, which the result,
@@ -35,32 +37,48 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["csr_from_packed", "backward_layer"]
+__all__ = ["csr_from_packed", "count_targets", "open_rows", "place_sources", "sort_rows", "backward_layer"]
 
 _INSERTION = 32  # lists up to this length are sorted by insertion, longer ones by numpy's sort
 
 
 @njit(cache=True, nogil=True)
-def csr_from_packed(packed, n):  # pragma: no cover - compiled
-    """``(indptr, preds)`` of edges packed as ``dst << 32 | src``: row ``v`` is ``preds[indptr[v]:indptr[v+1]]``,
-    sorted ascending, a predecessor repeated once per edge."""
-    m = packed.shape[0]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    for e in range(m):
+def count_targets(packed, indptr):  # pragma: no cover - compiled
+    """Count the edges ``dst << 32 | src`` of ``packed`` into ``indptr[dst + 1]`` (``indptr``: ``n + 1`` entries).
+
+    The first pass of the counting sort; call it once per array of edges (a search's recorded chunks one by one)."""
+    for e in range(packed.shape[0]):
         indptr[(packed[e] >> 32) + 1] += 1
+
+
+@njit(cache=True, nogil=True)
+def open_rows(indptr):  # pragma: no cover - compiled
+    """Turn the counts into cursors: afterwards ``indptr[v + 1]`` is where row ``v`` starts.
+
+    :func:`place_sources` then advances ``indptr[d + 1]`` past each edge into row ``d``, so that once
+    every edge is placed ``indptr`` is the CSR's (row ``v`` is ``preds[indptr[v]:indptr[v + 1]]``): the
+    cursors are the index itself, no cursor array (8 bytes a state: 200 MiB on agv)."""
+    n = indptr.shape[0] - 1
     for v in range(n):
         indptr[v + 1] += indptr[v]
-    # scatter with indptr[d + 1] as the cursor of row d (it starts at row d's start, indptr[d], and ends at
-    # its end): no cursor array (8 bytes a state: 200 MiB on agv)
     for v in range(n, 0, -1):
         indptr[v] = indptr[v - 1]
-    preds = np.empty(m, dtype=np.int32)
-    for e in range(m):
+
+
+@njit(cache=True, nogil=True)
+def place_sources(packed, indptr, preds):  # pragma: no cover - compiled
+    """Put each edge's ``src`` at row ``dst``'s cursor ``indptr[dst + 1]`` and advance it (rows in edge order)."""
+    for e in range(packed.shape[0]):
         x = packed[e]
         d = x >> 32
         preds[indptr[d + 1]] = np.int32(x & 0xFFFFFFFF)
         indptr[d + 1] += 1
-    for v in range(n):
+
+
+@njit(cache=True, nogil=True)
+def sort_rows(indptr, preds):  # pragma: no cover - compiled
+    """Sort each row in place (by insertion up to ``_INSERTION`` entries, else numpy's sort)."""
+    for v in range(indptr.shape[0] - 1):
         a = indptr[v]
         b = indptr[v + 1]
         if b - a <= 1:
@@ -75,6 +93,18 @@ def csr_from_packed(packed, n):  # pragma: no cover - compiled
                 preds[j + 1] = x
         else:
             preds[a:b] = np.sort(preds[a:b])
+
+
+@njit(cache=True, nogil=True)
+def csr_from_packed(packed, n):  # pragma: no cover - compiled
+    """``(indptr, preds)`` of edges packed as ``dst << 32 | src``: row ``v`` is ``preds[indptr[v]:indptr[v+1]]``,
+    sorted ascending, a predecessor repeated once per edge."""
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    count_targets(packed, indptr)
+    open_rows(indptr)
+    preds = np.empty(packed.shape[0], dtype=np.int32)
+    place_sources(packed, indptr, preds)
+    sort_rows(indptr, preds)
     return indptr, preds
 
 
