@@ -141,11 +141,19 @@ def _bdd_settle(cex, components, conf, limits: Limits):
             return Confirmation(False, "the BDD search from it did not start: time limit reached", undecided=True)
     bounds = Bounds(max_states=limits.max_states, timeout=timeout, memory_bytes=limits.memory_bytes)
     s = marked_reachable(comps, conf.final, bounds, max_nodes=SETTLE_NODES)
-    if s.reachable is None:
-        return Confirmation(False, s.reason, undecided=True)
-    if s.reachable:
-        return Confirmation(False, f"{s.reason} from the final state (BDD search)")
-    return Confirmation(True, f"confirmed: the trace replays; {s.reason} from its end (BDD search, beyond the "
+    return _settled(s.reachable, s.reason, "BDD search")
+
+
+def _settled(reachable: bool | None, reason: str, search: str):
+    """The confirmation a settling ``search`` gives: a marked state reachable from the trace's end refutes the
+    livelock, none confirms it, no answer leaves it undecided."""
+    from ..model.trace import Confirmation
+
+    if reachable is None:
+        return Confirmation(False, reason, undecided=True)
+    if reachable:
+        return Confirmation(False, f"{reason} from the final state ({search})")
+    return Confirmation(True, f"confirmed: the trace replays; {reason} from its end ({search}, beyond the "
                               "replay checker's budget)")
 
 
@@ -155,7 +163,6 @@ def _meet_settle(cex, components, conf, limits: Limits):
     import time
 
     from ..model.meet import marked_reachable_local
-    from ..model.trace import Confirmation
 
     by_name = {a.name: a for a in components}
     comps = [by_name[c] for c in cex.trace.components]
@@ -166,12 +173,7 @@ def _meet_settle(cex, components, conf, limits: Limits):
     if limits.max_states is not None:
         cap = min(cap, limits.max_states)
     m = marked_reachable_local(comps, conf.final, max_states=cap, deadline=deadline, limits=limits)
-    if m.reachable is None:
-        return Confirmation(False, m.reason, undecided=True)
-    if m.reachable:
-        return Confirmation(False, f"{m.reason} from the final state (explicit meet-in-the-middle search)")
-    return Confirmation(True, f"confirmed: the trace replays; {m.reason} from its end (explicit meet-in-the-middle "
-                              "search, beyond the replay checker's budget)")
+    return _settled(m.reachable, m.reason, "explicit meet-in-the-middle search")
 
 
 def _settle_livelock(cex, components, conf, limits: Limits, claimant: str):

@@ -644,7 +644,6 @@ def expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, firs
     successors never leave this function.
     """
     nb = base.shape[0]
-    nwe = en.shape[1]
     k = L.shape[1]
     n_events = counts.shape[0]
     # 1. the successor keys, event by event (rows ascending within an event: the look-ups of an event then
@@ -655,21 +654,7 @@ def expand_chunk(L, K, base, a, en, counts, ev_ptr, pcomp, poff, cols, dks, firs
         pos[j] = m
         m += counts[j]
     pos[n_events] = m
-    for bi in range(nb):
-        r = base[bi]
-        kr = K[r]
-        for w in range(nwe):
-            e = en[bi, w]
-            while e:
-                j = w * 64 + _low_bit(e)
-                e &= e - np.uint64(1)
-                key = kr
-                for q in range(ev_ptr[j], ev_ptr[j + 1]):
-                    key += dks[poff[q] + np.int64(L[r, pcomp[q]])]
-                i = pos[j]
-                kb[i] = key
-                rb[i] = r
-                pos[j] = i + 1
+    _fill_block(L, K, base, 0, nb, en, ev_ptr, pcomp, poff, dks, pos, rb, kb)
     # 2. look-up or provisional insert (markers: -1 - p in the dense map, -2 - p in the hash table); ``ids``
     #    gets the stored id or -2 - p.  (No other store depends on a look-up here: a store whose address waits
     #    for a cache miss, such as appending an edge unless it is a self-loop, stalls the look-ups behind it.)

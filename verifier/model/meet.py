@@ -203,21 +203,28 @@ def marked_reachable(components: Sequence[Automaton], state: Sequence[int], *, m
 
     if start in bwd:
         return answer(True, "the state is marked", "meet")
-    while True:
-        # one forward layer
+    met = "a marked state is reachable (the forward and backward explicit searches met, {} + {} states)"
+
+    def layer(front, step, mine, other):
+        """One layer of ``front`` by ``step`` into ``mine``: ``(next front, None)``, or ``(None, answer)``."""
+        nonlocal work
         nxt = []
-        for s in f_front:
-            for t in _successors(s, moves):
-                if t in bwd:
-                    return answer(True, f"a marked state is reachable (the forward and backward explicit searches met, "
-                                        f"{len(fwd):,} + {len(bwd):,} states)", "meet")
-                if t not in fwd:
-                    fwd.add(t)
+        for s in front:
+            for t in step(s, moves):
+                if t in other:
+                    return None, answer(True, met.format(f"{len(fwd):,}", f"{len(bwd):,}"), "meet")
+                if t not in mine:
+                    mine.add(t)
                     nxt.append(t)
             work += 1
             if work % 2048 == 0 and (why := stopped()):
-                return answer(None, f"the explicit search stopped: {why}", None)
-        f_front = nxt
+                return None, answer(None, f"the explicit search stopped: {why}", None)
+        return nxt, None
+
+    while True:
+        f_front, done = layer(f_front, _successors, fwd, bwd)  # one forward layer
+        if done is not None:
+            return done
         if not f_front:
             return answer(False, f"no marked state is reachable (the forward explicit search from the state is complete: "
                                  f"{len(fwd):,} states)", "forward")
@@ -225,20 +232,9 @@ def marked_reachable(components: Sequence[Automaton], state: Sequence[int], *, m
             return answer(None, f"the explicit search stopped: {why}", None)
         if not backward_on:
             continue
-        # one backward layer
-        nxt = []
-        for s in b_front:
-            for t in _predecessors(s, moves):
-                if t in fwd:
-                    return answer(True, f"a marked state is reachable (the forward and backward explicit searches met, "
-                                        f"{len(fwd):,} + {len(bwd):,} states)", "meet")
-                if t not in bwd:
-                    bwd.add(t)
-                    nxt.append(t)
-            work += 1
-            if work % 2048 == 0 and (why := stopped()):
-                return answer(None, f"the explicit search stopped: {why}", None)
-        b_front = nxt
+        b_front, done = layer(b_front, _predecessors, bwd, fwd)  # one backward layer
+        if done is not None:
+            return done
         if not b_front:
             return answer(False, f"no marked state is reachable (the backward explicit search from the marked states "
                                  f"is complete: {len(bwd):,} states, the state not among them)", "backward")
