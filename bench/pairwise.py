@@ -13,7 +13,11 @@ Waters module).
 
 Each run is one fresh process, as a user runs it:
 ``python -m verifier nonblocking FILE --json`` with ``PYTHONPATH`` set to
-the checkout, timed from outside (wall clock, user CPU seconds, and the peak resident memory of the
+the checkout and byte-code caching on (``PYTHONDONTWRITEBYTECODE`` is removed
+from the child's environment and one untimed run per checkout writes the
+``__pycache__`` files first, as ``pip install`` and a user's first run do:
+without them every run compiles the package's sources again, 0.15-0.3 s of
+start-up that no installed copy pays), timed from outside (wall clock, user CPU seconds, and the peak resident memory of the
 child from ``os.wait4``).  The runs alternate,
 A B A B ..., so a change of load hits both sides alike; the medians are
 reported.  The JSON documents of both sides must be equal apart from their
@@ -82,10 +86,26 @@ def timed(cmd: list[str], env: dict, timeout: float, cwd: str | None = None) -> 
         return sec, usage.ru_utime, usage.ru_maxrss, out.read()
 
 
+def user_env(**extra: str) -> dict:
+    """The environment of a user's shell: this one, with byte-code caching on (see the module note)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
+    return env
+
+
+def warm(checkout: str) -> None:
+    """One untimed run of ``verifier --version`` and of a small check in ``checkout``: writes its byte code."""
+    home = str(Path(checkout).resolve())
+    small = str(WATERS / "simple" / "small_factory_2.wmod")
+    for args in (["--version"], ["nonblocking", small, "--json"]):
+        subprocess.run([sys.executable, "-m", "verifier", *args], env=user_env(PYTHONPATH=home), cwd=home,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+
+
 def verifier_run(checkout: str, args: list[str], timeout: float):
     # run in the checkout: ``python -m`` puts the working directory first on sys.path
     home = str(Path(checkout).resolve())
-    env = dict(os.environ, PYTHONPATH=home)
+    env = user_env(PYTHONPATH=home)
     cmd = [sys.executable, "-m", "verifier", "nonblocking", *args, "--json"]
     sec, cpu, rss, out = timed(cmd, env, timeout, cwd=home)
     try:
@@ -103,7 +123,7 @@ def verifier_run(checkout: str, args: list[str], timeout: float):
 def waters_run(cp: str, path: str, timeout: float):
     cmd = ["java", "-Xmx16g", "-cp", cp, "net.sourceforge.waters.model.analysis.CommandLineTool",
            "Monolithic", "ConflictChecker", "-noout", path]
-    sec, cpu, rss, out = timed(cmd, dict(os.environ), timeout)
+    sec, cpu, rss, out = timed(cmd, user_env(), timeout)
     return sec, cpu, rss, out.strip().splitlines()[-1] if out.strip() else ""
 
 
@@ -121,6 +141,8 @@ def main() -> int:
     runs = 1 if args.counts_only else args.runs
     bad = 0
     peer = args.waters_classpath is not None
+    for checkout in {args.a, args.b}:
+        warm(checkout)
     print("| model | states | transitions | verdict | A s (user) | B s (user) | A/B | B forward s | A MiB | B MiB |"
           + (" Waters s (user) | Waters MiB | Waters/B wall | Waters/B user |" if peer else ""))
     print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|---:|---:|" if peer else ""))
