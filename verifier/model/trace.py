@@ -3,7 +3,8 @@
 Every failing verdict carries a trace; this module re-executes it on the
 original automata, one event at a time, with nothing but
 :meth:`Automaton.step` (a dictionary lookup in the transition table): no
-product encoding, no state index, no numpy search.  It then checks the claim
+product encoding, no state index, none of the explicit engine's code.  It
+then checks the claim
 made at the end of the trace:
 
 * ``uncontrollable``: the event is uncontrollable, every plant that has it
@@ -11,9 +12,11 @@ made at the end of the trace:
   state;
 * ``deadlock``: the final state is unmarked and no event is enabled;
 * ``livelock``: some event is enabled and no marked state is reachable from
-  the final state (a plain depth-first search over tuples of state names,
-  bounded by ``max_states``; beyond the bound the claim is reported as not
-  confirmed);
+  the final state (a plain depth-first search over tuples of local states up
+  to :data:`DFS_STATES` states, then a breadth-first search on whole layers
+  with numpy, :mod:`verifier.model.closure`, also on the automata's tables
+  alone; bounded by ``max_states``: beyond the bound the claim is reported
+  as not confirmed);
 * ``invariant``: the predicate is false in the final state (evaluated by the
   predicate's name-based evaluator, not the vectorised one);
 * ``language`` / ``marking``: the event (or the marking) differs between the
@@ -31,6 +34,10 @@ from dataclasses import dataclass
 from .automaton import Automaton, ComponentKind
 from ..errors import ReplayError
 from ..result import Counterexample, Trace
+
+#: a livelock's closure up to this many states is searched by the plain depth-first search (faster than
+#: numpy's passes on a few states); a larger one again by layers (:mod:`verifier.model.closure`)
+DFS_STATES = 4096
 
 __all__ = ["ReplayError", "replay", "check_counterexample", "Confirmation"]
 
@@ -203,9 +210,15 @@ def check_counterexample(
             return Confirmation(not enabled, "confirmed" if not enabled else f"events are enabled: {enabled[:5]}")
         if not enabled:
             return Confirmation(False, "nothing is enabled: that is a deadlock, not a livelock")
-        r = _reaches_marked(comps, final, max_states, deadline)
+        import time
+
+        # a small closure by the plain search; a larger one by whole layers (verifier.model.closure)
+        r = _reaches_marked(comps, final, min(max_states, DFS_STATES), deadline)
+        if r is None and max_states > DFS_STATES and not (deadline is not None and time.monotonic() > deadline):
+            from .closure import reaches_marked
+
+            r = reaches_marked(comps, final, max_states, deadline)
         if r is None:
-            import time
 
             why = ("the time limit came first" if deadline is not None and time.monotonic() > deadline
                    else f"more than {max_states:,} states to search from the final state")
