@@ -240,6 +240,30 @@ def test_many_events_and_several_key_words(monkeypatch, seed):
     assert a == b == c
 
 
+@pytest.mark.parametrize("many", [False, True])
+def test_auto_switches_on_transitions_too(monkeypatch, many):
+    """``auto`` takes the kernels once the search generated KERNEL_AFTER_TRANSITIONS transitions (or the
+    smaller bound on an alphabet of MANY_EVENTS events), whatever its states, and numbers as numpy does."""
+    comps = _random_components(7, k=6, n_events=10, max_states=7)
+    sp = SyncProduct(comps)
+    _mode(monkeypatch, "numpy")
+    want = _space_tuple(explore(sp, record_edges="reverse", chunk=7), "reverse")
+    loaded = []
+    real = explore_mod.kernels
+    monkeypatch.setattr(explore_mod, "kernels", lambda: loaded.append(1) or real())
+    _mode(monkeypatch, "auto", after=1 << 30)
+    monkeypatch.setattr(explore_mod, "MANY_EVENTS", 1 if many else 1 << 20)
+    monkeypatch.setattr(explore_mod, "KERNEL_AFTER_TRANSITIONS", 1 << 30 if many else 20)
+    monkeypatch.setattr(explore_mod, "KERNEL_AFTER_TRANSITIONS_MANY", 20 if many else 1 << 30)
+    assert _space_tuple(explore(sp, record_edges="reverse", chunk=7), "reverse") == want
+    assert loaded == [1]
+    monkeypatch.setattr(explore_mod, "MANY_EVENTS", 1 << 20)
+    monkeypatch.setattr(explore_mod, "KERNEL_AFTER_TRANSITIONS", 1 << 30)
+    loaded.clear()
+    assert _space_tuple(explore(sp, record_edges="reverse", chunk=7), "reverse") == want
+    assert loaded == []  # (below every bound the numpy path alone)
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_monitors_predicate_and_admit_alike(monkeypatch, seed):
     comps = _random_components(200 + seed, k=5, n_events=8, max_states=6)

@@ -42,8 +42,10 @@ which writes the new states and reverse edges straight into the space's
 buffers), which stays the path of small searches,
 of platforms without numba and of ``VERIFIER_KERNEL=numpy``.  With the default
 ``VERIFIER_KERNEL=auto`` the kernels take over at the layer where the search
-holds :data:`KERNEL_AFTER` states, because importing numba and loading the
-compiled code costs about 1 s of CPU and 100 MiB per process.
+holds :data:`KERNEL_AFTER` states or has generated :data:`KERNEL_AFTER_TRANSITIONS`
+transitions (fewer on alphabets of :data:`MANY_EVENTS` events or more), because
+importing numba and loading the compiled code costs about 1 s of CPU and 100 MiB
+per process.
 
 Limits (states, memory, time) stop the search cleanly: the returned
 :class:`StateSpace` then has ``complete = False`` and ``stop_reason`` set.
@@ -73,6 +75,15 @@ CHUNK = 1 << 18
 # states: importing numba and loading the kernels costs about 1 s of CPU and 120 MiB in a process, which the
 # kernels win back at about 0.65 us a state (docs/benchmarks.md), i.e. only on searches of ~2 million more states
 KERNEL_AFTER = 1 << 21
+#: ... or from the layer where it has generated this many transitions (the cost of a search is in its
+#: transitions as much as in its states) ...
+KERNEL_AFTER_TRANSITIONS = 1 << 24
+#: ... or, on a product of at least MANY_EVENTS events, this many: the numpy path makes a few passes per
+#: event and chunk, so its cost grows with the alphabet (profisafe_i4host_efa, 733 events: 0.5 million
+#: states and 35 million transitions, 8 s of numpy passes against 3 s with the kernels, loading included;
+#: on the mid-size models of 27-74 events an early switch costs more than it wins, docs/benchmarks.md)
+MANY_EVENTS = 256
+KERNEL_AFTER_TRANSITIONS_MANY = 1 << 21
 PARALLEL_ROWS = 1 << 12  # chunks of at least this many rows are expanded by all of numba's threads
 
 
@@ -411,14 +422,17 @@ def explore(
     tables = [_event_tables(sp, j) for j in range(n_events)]
     one_word = layout.n_words == 1
     mode = kernel_mode()
-    kern = None  # the compiled kernels, once they run (VERIFIER_KERNEL; auto: from KERNEL_AFTER states on)
+    switch_trans = KERNEL_AFTER_TRANSITIONS_MANY if n_events >= MANY_EVENTS else KERNEL_AFTER_TRANSITIONS
+    kern = None  # the compiled kernels, once they run (VERIFIER_KERNEL; auto: from KERNEL_AFTER states on, or
+    # KERNEL_AFTER_TRANSITIONS transitions)
     fused = None  # the scratch of the one-pass kernel, where it applies (one key word, no admit, one thread)
     n_trans = 0
     start, end = 0, 1
     found = bool(bad_chunks)
     stop = None
     while start < end and not (stop_at_violation and found):
-        if kern is None and mode != "numpy" and (mode == "numba" or index.size >= KERNEL_AFTER):
+        if kern is None and mode != "numpy" and (mode == "numba" or index.size >= KERNEL_AFTER
+                                                  or n_trans >= switch_trans):
             kern = kernels()
             if kern is not None:
                 flat = _flat_tables(sp)
