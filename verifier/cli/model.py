@@ -320,13 +320,18 @@ def _single(kind: str, model_path: Path, options: dict, json_out, limit_states, 
 @param_options
 @JSON_OPT
 @_common_limits
+@click.option("--stop-early", is_flag=True,
+              help="Stop the search at the first BFS layer with a deadlock, as the Waters conflict checker does: a "
+                   "shortest deadlock (not always a shortest blocking trace) and partial state counts.")
 @_engine_opts
-def nonblocking_cmd(model, components, params, json_out, limit_states, timeout, quiet, states_mode, engine, depth, certificate_dir):
+def nonblocking_cmd(model, components, params, json_out, limit_states, timeout, quiet, states_mode, stop_early, engine,
+                    depth, certificate_dir):
     """Is the product of the model's components nonblocking?"""
     opts = {"components": list(components)} if components else {}
     if params:
         opts["params"] = {k: str(v) for k, v in params.items()}
-    _single("nonblocking", model, opts, json_out, limit_states, timeout, quiet, states_mode, False, engine, depth, certificate_dir)
+    _single("nonblocking", model, opts, json_out, limit_states, timeout, quiet, states_mode, stop_early, engine, depth,
+            certificate_dir)
 
 
 @command("controllable")

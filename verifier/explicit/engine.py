@@ -75,7 +75,7 @@ def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Pr
     limits = bounds.limits()
     k = problem.kind
     if k is ProblemKind.NONBLOCKING:
-        return check_nonblocking(problem.components, limits=limits, progress=progress)
+        return check_nonblocking(problem.components, stop_early=bounds.stop_early, limits=limits, progress=progress)
     if k is ProblemKind.CONTROLLABLE:
         return check_controllability(problem.plants, problem.specs, stop_early=bounds.stop_early, limits=limits,
                                      progress=progress)

@@ -18,6 +18,15 @@ is one of minimal depth, so its BFS path is a shortest counterexample.  This
 is the monolithic algorithm of the Waters conflict checker; compositional
 abstraction is not used.
 
+With ``stop_early`` the forward search also looks for *deadlocks* (unmarked
+states where no event is enabled: a property of the state's local rows,
+evaluated on every new state) and stops at the first BFS layer that holds
+one, as the Waters conflict checker does: the answer is ``FAIL`` with a
+shortest *deadlock* (a livelock nearer to the initial state may exist: only
+the full search's backward pass can tell) and partial state counts
+(``counted`` False).  A product without a deadlock is searched to the end and
+decided as without ``stop_early``.
+
 Limitations: the whole reachable state space and its edges are held in
 memory (about 20 bytes a state plus 10 bytes a transition for the AUV models).
 """
@@ -37,11 +46,14 @@ from .product import SyncProduct
 from ..resources import NO_LIMITS, Limits, Progress
 from ..result import ENUMERATED, Counterexample, Result, Verdict
 
-__all__ = ["check_nonblocking", "blocking_counterexample"]
+__all__ = ["check_nonblocking", "blocking_counterexample", "deadlocks"]
 
 
-def blocking_counterexample(space, blocking: np.ndarray) -> Counterexample:
-    """The shortest trace to a blocking state, classified as deadlock or livelock."""
+def blocking_counterexample(space, blocking: np.ndarray, *, counted: bool = True) -> Counterexample:
+    """The shortest trace to a blocking state, classified as deadlock or livelock.
+
+    ``counted=False``: ``blocking`` holds only the states found so far (a search stopped early), so
+    ``extra["blocking_states"]`` is left out."""
     sp = space.product
     s = int(np.flatnonzero(blocking)[0])
     row = space.local[s]
@@ -65,16 +77,37 @@ def blocking_counterexample(space, blocking: np.ndarray) -> Counterexample:
         trace,
         message=msg,
         extra={
-            "blocking_states": n_block,
+            **({"blocking_states": n_block} if counted else {}),
             "enabled": [sp.events[j].name for j in enabled],
             "unmarked_components": unmarked,
         },
     )
 
 
+def deadlocks(sp: SyncProduct) -> Callable[[np.ndarray], np.ndarray]:
+    """``rows -> mask``: which product states (local rows of ``sp``) are unmarked with no event enabled."""
+    enabled = [[col >= 0 for col in sp.columns[j]] for j in range(len(sp.events))]
+    participants = sp.participants
+
+    def dead(rows: np.ndarray) -> np.ndarray:
+        out = ~sp.marked(rows)
+        for j, ens in enumerate(enabled):
+            idx = np.flatnonzero(out)
+            if idx.size == 0:
+                break
+            ok = np.ones(idx.size, dtype=bool)
+            for p, en in zip(participants[j], ens):
+                ok &= en[rows[idx, p]]
+            out[idx[ok]] = False
+        return out
+
+    return dead
+
+
 def check_nonblocking(
     components: Sequence[Automaton],
     *,
+    stop_early: bool = False,
     grouping: bool | None = None,
     limits: Limits = NO_LIMITS,
     progress: Callable[[Progress], None] | None = None,
@@ -97,7 +130,9 @@ def check_nonblocking(
     Result
         ``PASS``; or ``FAIL`` with a deadlock / livelock counterexample (the
         shortest trace to a blocking state) and ``details["blocking_states"]``;
-        or ``UNKNOWN`` with the limit in ``reason``.
+        or ``UNKNOWN`` with the limit in ``reason``.  ``stop_early``: a ``FAIL``
+        found by the deadlock search carries a shortest deadlock and partial counts
+        (module note).
 
     Examples
     --------
@@ -111,7 +146,15 @@ def check_nonblocking(
     if grouping is None:
         grouping = not dense_fits(components) and len(components) > 1
     sp = grouped_product(components) if grouping else SyncProduct(components)
-    space = explore(sp, record_edges="reverse", limits=limits, progress=progress, phase="forward")
+    space = explore(sp, record_edges="reverse", limits=limits, progress=progress, phase="forward",
+                    predicate=deadlocks(sp) if stop_early else None, stop_at_violation=stop_early)
+    if stop_early and space.bad.size:
+        first = np.zeros(space.n_states, dtype=bool)
+        first[int(space.bad.min())] = True  # (the least id: a state of the least depth)
+        cex = blocking_counterexample(space, first, counted=False)
+        return Result(Verdict.FAIL, space.n_states, space.n_transitions, time.monotonic() - t0, cex,
+                      details={"stopped_early": "at the first BFS layer with a deadlock"}, depth=space.depth,
+                      counted=False)
     if not space.complete:
         return Result(Verdict.UNKNOWN, space.n_states, space.n_transitions, time.monotonic() - t0, reason=space.stop_reason)
     t1 = time.monotonic()
