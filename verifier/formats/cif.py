@@ -83,6 +83,7 @@ from ..errors import ModelError, UnsupportedError
 from ..model.automaton import MARKING, ComponentKind, Event, EventKind
 from ..model.model import Model
 from . import text as _text
+from .sniff import looks_like_cif  # re-exported
 from .common import EventTable, Notes, build_automaton, located_error, rename_all, unique_name
 
 __all__ = ["read_cif", "cif_bytes", "looks_like_cif", "MAX_DEPTH", "KEYWORDS"]
@@ -113,15 +114,6 @@ _WHY = {
     "needs": "state/event exclusion invariants", "disables": "state/event exclusion invariants",
 }
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-
-
-def looks_like_cif(text: str) -> bool:
-    """True if the first token of ``text`` past comments is a CIF declaration keyword."""
-    t = re.sub(r"//[^\n]*|/\*.*?\*/", " ", text[:4000], flags=re.S).lstrip()
-    m = re.match(r"[A-Za-z_]+", t)
-    return bool(m) and m.group() in ("controllable", "uncontrollable", "event", "plant", "requirement",
-                                     "supervisor", "automaton", "group", "alg", "disc", "const", "import",
-                                     "type", "enum", "func", "input", "cont")
 
 
 # -- tokens ------------------------------------------------------------------------------------------

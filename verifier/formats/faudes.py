@@ -99,6 +99,7 @@ from ..errors import UnsupportedError
 from ..model.automaton import MARKING, ComponentKind, Event, EventKind
 from ..model.model import Model
 from . import text as _text
+from .sniff import FAUDES_ROOTS, looks_like_faudes  # re-exported
 from .common import (MAX_ELEMENTS, EventTable, Notes, build_automaton, kind_word, located_error, parse_count,
                      rename_all, unique_name)
 
@@ -108,27 +109,6 @@ _KINDS = {"plant": ComponentKind.PLANT, "spec": ComponentKind.SPEC, "specificati
           "supervisor": ComponentKind.SUPERVISOR, "property": ComponentKind.PROPERTY}
 _ENTITIES = {"&amp;": "&", "&quot;": '"', "&apos;": "'", "&lt;": "<", "&gt;": ">"}
 _KIND_COMMENT = re.compile(r"%\s*verifier kind:\s*(\S+)\s*$")
-_ROOTS = ("Generator", "GeneratorVector", "SystemVector")
-
-
-def looks_like_faudes(text: str) -> bool:
-    """True if the first markup of ``text`` (past ``%`` comments, XML declaration, DOCTYPE) opens a generator."""
-    i, n = 0, len(text)
-    while i < n:
-        while i < n and text[i].isspace():
-            i += 1
-        if text.startswith("%", i):
-            j = text.find("\n", i)
-            i = n if j < 0 else j + 1
-        elif text.startswith("<?", i) or text.startswith("<!", i):
-            j = text.find(">", i)
-            if j < 0:
-                return False
-            i = j + 1
-        else:
-            m = re.match(r"<(\w+)[\s>/]", text[i:i + 40])
-            return bool(m) and m.group(1) in _ROOTS
-    return False
 
 
 # -- tokens ------------------------------------------------------------------------------------------
@@ -349,7 +329,7 @@ class _Reader:
         tok = lx.next()
         if tok is None:
             raise err("the file is empty: expected <Generator>", line=1)
-        if not tok.is_begin(*_ROOTS):
+        if not tok.is_begin(*FAUDES_ROOTS):
             raise err(f"expected <Generator> or <GeneratorVector>, got {tok.describe()}", line=tok.line)
         if tok.value == "Generator":
             gens = [self.generator(lx, tok, err)]

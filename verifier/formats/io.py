@@ -60,7 +60,7 @@ from ..errors import ModelError
 from ..fileio import OutputError, open_atomic
 from ..model.automaton import MARKING, Event, EventKind
 from ..model.model import Model
-from . import cif, faudes, supremica, tct, umdes
+from . import sniff
 from .common import EventTable, Notes, atomic_write, located_error
 from .text import decode_text
 from .wmod import Utf8Writer, read_wdes, read_wmod, wmod_bytes, write_wmod_stream
@@ -111,8 +111,79 @@ def _read_wdes(path, data, warnings=None, limits=None):
     return read_wdes(path, data)
 
 
+# The readers and writers of the other formats import their module when first called: a check of a
+# Waters module loads no other reader (start-up, issue 18; a test holds it).
+
 def _read_supremica(path, data, warnings=None, limits=None):
-    return supremica.read_supremica(path, data)
+    from .supremica import read_supremica
+
+    return read_supremica(path, data)
+
+
+def _write_supremica(model):
+    from .supremica import supremica_bytes
+
+    return supremica_bytes(model)
+
+
+def _read_faudes(path, data, warnings=None, limits=None):
+    from .faudes import read_faudes
+
+    return read_faudes(path, data, warnings=warnings)
+
+
+def _write_faudes(model):
+    from .faudes import faudes_bytes
+
+    return faudes_bytes(model)
+
+
+def _read_umdes(path, data, warnings=None, limits=None, table=None):
+    from .umdes import read_umdes
+
+    return read_umdes(path, data, warnings=warnings, table=table)
+
+
+def _umdes_bytes(automaton, notes):
+    from .umdes import umdes_bytes
+
+    return umdes_bytes(automaton, notes)
+
+
+def _read_ads(path, data, warnings=None, limits=None, table=None):
+    from .tct import read_ads
+
+    return read_ads(path, data, warnings=warnings, table=table)
+
+
+def _read_des(path, data, warnings=None, limits=None, table=None):
+    from .tct import read_des
+
+    return read_des(path, data, warnings=warnings, table=table)
+
+
+def _ads_bytes(automaton, codes, notes):
+    from .tct import ads_bytes
+
+    return ads_bytes(automaton, codes, notes)
+
+
+def _des_bytes(automaton, codes, notes):
+    from .tct import des_bytes
+
+    return des_bytes(automaton, codes, notes)
+
+
+def _read_cif(path, data, warnings=None, limits=None):
+    from .cif import read_cif
+
+    return read_cif(path, data, warnings=warnings)
+
+
+def _write_cif(model):
+    from .cif import cif_bytes
+
+    return cif_bytes(model)
 
 
 def _write_wmod(model):
@@ -133,8 +204,10 @@ def _single(one):
 
 def _tct_writer(one):
     def write(model):
+        from .tct import event_codes
+
         notes = Notes()
-        codes = tct.event_codes([e for a in model.components for e in a.events])
+        codes = event_codes([e for a in model.components for e in a.events])
         shown = ", ".join(f"{n}={c}" for n, c in list(codes.items())[:4])
         if any(n != str(c) for n, c in codes.items()):
             notes.warn(f"TCT events are integer codes (odd = controllable): {shown}"
@@ -148,25 +221,12 @@ def _tct_writer(one):
 FORMATS: dict[str, Format] = {
     "wmod": Format("wmod", "Waters module", (".wmod",), False, _read_wmod, _write_wmod, _stream_wmod),
     "wdes": Format("wdes", "Waters product DES", (".wdes",), False, _read_wdes, None),
-    "supremica": Format("supremica", "Supremica project", (".xml",), False, _read_supremica,
-                        supremica.supremica_bytes),
-    "faudes": Format("faudes", "libFAUDES generator", (".gen",), False,
-                     lambda p, d, warnings=None, limits=None: faudes.read_faudes(p, d, warnings=warnings),
-                     faudes.faudes_bytes),
-    "umdes": Format("umdes", "UMDES/DESUMA machine", (".fsm",), True,
-                    lambda p, d, warnings=None, limits=None, table=None: umdes.read_umdes(p, d, warnings=warnings,
-                                                                                         table=table),
-                    _single(umdes.umdes_bytes)),
-    "tct-ads": Format("tct-ads", "TCT ASCII DES", (".ads",), True,
-                      lambda p, d, warnings=None, limits=None, table=None: tct.read_ads(p, d, warnings=warnings,
-                                                                                       table=table),
-                      _tct_writer(tct.ads_bytes)),
-    "tct-des": Format("tct-des", "TCT binary DES", (".des",), True,
-                      lambda p, d, warnings=None, limits=None, table=None: tct.read_des(p, d, warnings=warnings,
-                                                                                       table=table),
-                      _tct_writer(tct.des_bytes)),
-    "cif": Format("cif", "CIF specification", (".cif",), False,
-                  lambda p, d, warnings=None, limits=None: cif.read_cif(p, d, warnings=warnings), cif.cif_bytes),
+    "supremica": Format("supremica", "Supremica project", (".xml",), False, _read_supremica, _write_supremica),
+    "faudes": Format("faudes", "libFAUDES generator", (".gen",), False, _read_faudes, _write_faudes),
+    "umdes": Format("umdes", "UMDES/DESUMA machine", (".fsm",), True, _read_umdes, _single(_umdes_bytes)),
+    "tct-ads": Format("tct-ads", "TCT ASCII DES", (".ads",), True, _read_ads, _tct_writer(_ads_bytes)),
+    "tct-des": Format("tct-des", "TCT binary DES", (".des",), True, _read_des, _tct_writer(_des_bytes)),
+    "cif": Format("cif", "CIF specification", (".cif",), False, _read_cif, _write_cif),
 }
 _BY_EXTENSION = {ext: f.name for f in FORMATS.values() for ext in f.extensions if ext != ".xml"}
 _BY_ROOT = {"Module": "wmod", "ModuleSequence": "wmod", "ProductDES": "wdes", "Automata": "supremica"}
@@ -174,7 +234,7 @@ _BY_ROOT = {"Module": "wmod", "ModuleSequence": "wmod", "ProductDES": "wdes", "A
 
 def _sniff(data: bytes) -> str | None:
     """The format ``data`` looks like, from its content alone, or None."""
-    des = tct.looks_like_des(data)
+    des = sniff.looks_like_des(data)
     if des is not None:
         return "tct-des"
     try:
@@ -182,18 +242,18 @@ def _sniff(data: bytes) -> str | None:
     except UnicodeDecodeError:
         return None
     head = text[:20000]
-    if faudes.looks_like_faudes(head):
+    if sniff.looks_like_faudes(head):
         return "faudes"
     stripped = head.lstrip()
     if stripped.startswith("<"):
         body = re.sub(r"<\?.*?\?>|<!--.*?-->|<!DOCTYPE[^>]*>", "", head, flags=re.S).lstrip()
         m = re.match(r"<(?:[\w.-]+:)?([\w.-]+)", body)
         return _BY_ROOT.get(m.group(1)) if m else "xml"
-    if tct.looks_like_ads(head):
+    if sniff.looks_like_ads(head):
         return "tct-ads"
-    if umdes.looks_like_umdes(head):
+    if sniff.looks_like_umdes(head):
         return "umdes"
-    if cif.looks_like_cif(head):
+    if sniff.looks_like_cif(head):
         return "cif"
     return None
 

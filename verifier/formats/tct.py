@@ -82,6 +82,7 @@ from ..errors import ModelError
 from ..model.automaton import MARKING, Automaton, ComponentKind, Event, EventKind
 from ..model.model import Model
 from . import text as _text
+from .sniff import CTCT_SIGNATURES, looks_like_ads, looks_like_des  # re-exported
 from .common import (MAX_ELEMENTS, EventTable, Notes, build_automaton, kind_word, located_error, parse_count)
 
 __all__ = ["read_ads", "read_des", "ads_bytes", "des_bytes", "event_codes", "looks_like_ads", "looks_like_des",
@@ -93,23 +94,6 @@ _KINDS = {"plant": ComponentKind.PLANT, "spec": ComponentKind.SPEC, "supervisor"
           "property": ComponentKind.PROPERTY}
 _HEADERS = (("state size", "size"), ("marker states", "marker"), ("vocal states", "vocal"),
             ("transitions", "trans"))
-_CTCT = {b"Z8^0L;1": 32, b"Z8^0L;2": 64}
-
-
-def looks_like_ads(text: str) -> bool:
-    """True if ``text`` has a ``State size`` header within its first lines."""
-    head = [ln.strip().lower() for ln in text.splitlines()[:40] if ln.strip() and not ln.lstrip().startswith("#")]
-    return len(head) >= 2 and head[1].startswith("state size")
-
-
-def looks_like_des(data: bytes) -> str | None:
-    """``"pitct"``, ``"ctct"`` or None: the binary DES flavour ``data`` starts like."""
-    if data[:1] and 0x80 <= data[0] <= 0x8F and b"libtct" in data[:64]:
-        return "pitct"
-    k = data.find(b"\x1a", 0, 4096)
-    if k >= 0 and data[k + 1:k + 8] in _CTCT:
-        return "ctct"
-    return None
 
 
 class _Annotations:
@@ -642,7 +626,7 @@ def _pitct_annotations(extra, ann: _Annotations, err) -> None:
 
 def _read_ctct(path, data, err, table, warnings) -> Automaton:
     k = data.find(b"\x1a", 0, 4096)
-    bits = _CTCT[data[k + 1:k + 8]]
+    bits = CTCT_SIGNATURES[data[k + 1:k + 8]]
     pos = k + 8
     n = len(data)
     word = "<i" if bits == 32 else "<q"

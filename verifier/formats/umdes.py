@@ -60,18 +60,12 @@ from pathlib import Path
 from ..model.automaton import MARKING, Automaton, ComponentKind, Event, EventKind
 from ..model.model import Model
 from . import text as _text
+from .sniff import looks_like_umdes  # re-exported
 from .common import MAX_ELEMENTS, EventTable, Notes, build_automaton, located_error, parse_count, rename_all
 
 __all__ = ["read_umdes", "umdes_bytes", "looks_like_umdes"]
 
 _PROPS = {"c": ("c", True), "uc": ("c", False), "o": ("o", True), "uo": ("o", False)}
-
-
-def looks_like_umdes(text: str) -> bool:
-    """True if ``text`` starts with a state count followed by a ``name 0|1 count`` line."""
-    lines = [ln.split() for ln in text.splitlines()[:50] if ln.strip()]
-    return (len(lines) >= 2 and len(lines[0]) == 1 and lines[0][0].isdigit()
-            and len(lines[1]) == 3 and lines[1][1] in ("0", "1") and lines[1][2].isdigit())
 
 
 def _props(fields, line, err, automaton):
