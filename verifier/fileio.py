@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import errno
 import os
-import secrets
 import signal
 import stat
 import threading
@@ -207,7 +206,7 @@ def open_atomic(path: str | Path, *, make_parents: bool = False, buffering: int 
     elif not folder.is_dir():
         raise OutputError(f"{path}: cannot write: its folder {folder} does not exist" if not folder.exists()
                           else f"{path}: cannot write: {folder} is not a directory")
-    tmp = folder / f".{target.name}.{secrets.token_hex(8)}{TEMP_SUFFIX}"
+    tmp = folder / f".{target.name}.{os.urandom(8).hex()}{TEMP_SUFFIX}"  # secrets.token_hex(8) without hashlib
     fh = None
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)

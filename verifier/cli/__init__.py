@@ -54,7 +54,6 @@ import os
 import signal
 import sys
 import threading
-import traceback
 
 import click
 
@@ -89,6 +88,13 @@ _INTERRUPTED = threading.Event()
 def _on_sigint(signum, frame):
     _INTERRUPTED.set()
     raise KeyboardInterrupt
+
+
+def _print_traceback() -> None:
+    """The traceback of the exception being handled, on stderr (``--debug``)."""
+    import traceback  # only with --debug: not loaded at start-up
+
+    traceback.print_exc(file=sys.stderr)
 
 
 def _debug(ctx) -> bool:
@@ -274,7 +280,7 @@ class _Group(LazyGroup):
         except BrokenPipeError:  # the reader went away (``verifier ... | head``): quietly, as SIGPIPE would
             _quiet_stdout()
             if debug:
-                traceback.print_exc(file=sys.stderr)
+                _print_traceback()
             sys.exit(EXIT_BROKEN_PIPE)
         except OSError as exc:
             self._fail(debug, _os_error(exc), EXIT_ERROR)
@@ -296,7 +302,7 @@ class _Group(LazyGroup):
     @staticmethod
     def _fail(debug: bool, line: str, code: int):
         if debug:
-            traceback.print_exc(file=sys.stderr)
+            _print_traceback()
         try:
             click.echo(line, err=True)
         except OSError:

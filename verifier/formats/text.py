@@ -53,7 +53,6 @@ import math
 import os
 import re
 import stat
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -212,6 +211,8 @@ def parse_toml(text: str, path: str | Path | None, what: str = "file", *, error:
         Syntax error, an integer of more than 4300 digits, nesting too deep,
         or a float that is not finite (``inf``, ``nan``, ``1e999``).
     """
+    import tomllib  # here, not at import: a model check reads no TOML (start-up, issue 18)
+
     src = None if path is None else str(path)
     try:
         return tomllib.loads(text, parse_float=_finite_float)
