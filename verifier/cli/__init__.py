@@ -344,6 +344,21 @@ def main(debug):
     """
 
 
+def one_blas_thread() -> None:
+    """``OPENBLAS_NUM_THREADS=1`` unless set, if NumPy is not imported yet (the ``verifier`` process only).
+
+    NumPy's wheels load OpenBLAS, which starts a worker thread per core at import; the workers spin
+    for a while before they sleep, and on this project's 2-core machine that was 40-70 ms of CPU of
+    every ``verifier`` run (a third of a 12-state check's start-up, issue 18).  The engines use no
+    floating-point BLAS work worth a second thread (the state index and the products are integer
+    arrays, which NumPy computes without BLAS), so nothing is slower and every result is the same.
+    The setting is inherited by the processes the command starts (bench cases, portfolio engines);
+    a value given by the user is kept.
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def run(argv=None) -> None:
     """The ``verifier`` process (the console script and ``python -m verifier``): :data:`main`, then exit.
 
@@ -353,7 +368,11 @@ def run(argv=None) -> None:
     Ctrl-C during a command's imports would end with -2, not 130.  So the
     interrupted statuses (130, 143) leave through ``os._exit`` once the output
     is flushed; every ``finally`` (temporary files, a cluster) has run by then.
+
+    Before NumPy is imported, the process asks OpenBLAS for one thread
+    (:func:`one_blas_thread`).
     """
+    one_blas_thread()
     try:
         main(args=argv)
     except SystemExit as exc:
