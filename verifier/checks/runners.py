@@ -21,12 +21,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from ..explicit.controllability import check_controllability
-from ..explicit.nonblocking import check_nonblocking
 from ..formats.properties import CheckSpec
 from ..model.model import Model
-from ..model.predicate import bind
-from ..model.trace import check_counterexample
 from ..paths import safe_filename
 from ..problem import Bounds, Problem
 from ..resources import Limits
@@ -238,6 +234,8 @@ def confirm_claim(cex, components, who: str, *, predicate=None, limits: Limits |
     verifier.model.trace.Confirmation
         ``undecided`` when no search could decide the claim within ``limits``.
     """
+    from ..model.trace import check_counterexample  # a check that passes replays nothing (start-up)
+
     conf = check_counterexample(cex, components, predicate=predicate,
                                 max_states=replay_budget(REPLAY_STATES_OWN if who in _EXPLICIT else REPLAY_STATES,
                                                          len(cex.trace.components)),
@@ -305,6 +303,8 @@ def _run_controllable(spec, model, ctx):
 
 
 def _run_invariant(spec, model, ctx):
+    from ..model.predicate import bind
+
     comps = model.select(spec.patterns("components"))
     text = spec.options["predicate"]
     pred = bind(text, comps)  # names checked before any engine runs
@@ -324,6 +324,9 @@ def _unknown(reason: str, states: int, transitions: int, t0: float, details=None
 
 def _local_failure(loc, limits) -> tuple[Result, tuple]:
     """A counterexample explaining why a local specification is not its own supervisor."""
+    from ..explicit.controllability import check_controllability
+    from ..explicit.nonblocking import check_nonblocking
+
     comps = loc.plants + (loc.spec,)
     if not loc.controllable:
         return check_controllability(loc.plants, (loc.spec,), limits=limits), comps

@@ -25,10 +25,7 @@ import numpy as np
 from ..problem import Bounds, Problem, ProblemKind
 from ..resources import Progress
 from ..result import ENUMERATED, Counterexample, Result, Verdict
-from .controllability import check_controllability
 from .explore import explore
-from .invariant import check_invariant
-from .language import check_inclusion
 from .nonblocking import check_nonblocking
 from .product import SyncProduct
 
@@ -77,16 +74,24 @@ def check(problem: Problem, bounds: Bounds = Bounds(), *, progress: Callable[[Pr
     if k is ProblemKind.NONBLOCKING:
         return check_nonblocking(problem.components, limits=limits, progress=progress)
     if k is ProblemKind.CONTROLLABLE:
+        from .controllability import check_controllability  # each kind's module when it runs (start-up)
+
         return check_controllability(problem.plants, problem.specs, stop_early=bounds.stop_early, limits=limits,
                                      progress=progress)
     if k is ProblemKind.INVARIANT:
+        from .invariant import check_invariant
+
         return check_invariant(problem.components, problem.predicate, stop_early=bounds.stop_early, limits=limits,
                                progress=progress)
     if k is ProblemKind.DEADLOCK:
         return check_deadlock(problem.components, limits=limits, progress=progress)
     if k is ProblemKind.INCLUSION:
+        from .language import check_inclusion
+
         return check_inclusion(problem.plants, problem.specs, limits=limits, progress=progress)
     if k is ProblemKind.REACHABLE:
+        from .invariant import check_invariant
+
         r = check_invariant(problem.components, f"not ({problem.predicate})", stop_early=True, limits=limits,
                             progress=progress)
         if r.verdict is Verdict.FAIL:  # a state satisfying the target: its trace is the witness
