@@ -2,6 +2,7 @@
 
 import importlib
 import json
+import os
 import re
 import subprocess
 import sys
@@ -97,6 +98,53 @@ def test_a_plain_nonblocking_check_loads_no_sat_mission_or_report_writers(tmp_pa
                                                  "verifier.report.html", "verifier.report.junit",
                                                  "verifier.explicit.synthesis", "verifier.explicit.modular"))}
     assert not heavy, heavy
+
+
+#: what a nonblocking check of a .wmod file must not load (issue 18, start-up): the readers of the other
+#: formats, the modules of the other check kinds, the replay checker (the check passes), and the heavy libraries
+NOT_FOR_A_WMOD_CHECK = {
+    "verifier.formats.cif", "verifier.formats.faudes", "verifier.formats.tct", "verifier.formats.umdes",
+    "verifier.formats.supremica", "verifier.formats.mission", "verifier.formats.policy",
+    "verifier.explicit.controllability", "verifier.explicit.invariant", "verifier.explicit.language",
+    "verifier.model.predicate", "verifier.model.trace",
+}
+
+
+def test_a_wmod_nonblocking_check_loads_only_the_waters_reader(tmp_path):
+    """Every reader imported at start-up was 10-20 ms of a 12-state check; a re-added eager import fails here."""
+    loaded = _modules_after(["nonblocking", "models/waters/simple/small_factory_2.wmod", "--json", "-q"], tmp_path)
+    assert {"verifier.formats.wmod", "verifier.explicit.nonblocking"} <= loaded  # (the check did run)
+    assert not {"pysat", "scipy", "networkx", "dask", "numba"} & _tops(loaded)
+    assert not NOT_FOR_A_WMOD_CHECK & loaded, sorted(NOT_FOR_A_WMOD_CHECK & loaded)
+
+
+def test_the_other_readers_load_when_their_format_is_read():
+    """The lazy table still reads and writes every format (the sniffers are the readers' own names)."""
+    from verifier.formats import cif, faudes, io, sniff, tct, umdes
+
+    assert (tct.looks_like_des, tct.looks_like_ads, faudes.looks_like_faudes, umdes.looks_like_umdes,
+            cif.looks_like_cif) == (sniff.looks_like_des, sniff.looks_like_ads, sniff.looks_like_faudes,
+                                    sniff.looks_like_umdes, sniff.looks_like_cif)
+    assert all(f.reader is not None for f in io.FORMATS.values())
+    assert {n for n, f in io.FORMATS.items() if f.writer is None} == {"wdes"}
+
+
+def test_the_process_asks_openblas_for_one_thread(monkeypatch):
+    """``verifier`` sets OPENBLAS_NUM_THREADS=1 before NumPy loads (its spinning worker cost 40-70 ms a run),
+    keeps a value the user gave, and changes nothing once NumPy is loaded."""
+    from verifier.cli import one_blas_thread
+
+    monkeypatch.delitem(sys.modules, "numpy", raising=False)
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    one_blas_thread()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    one_blas_thread()
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "2"
+    monkeypatch.setitem(sys.modules, "numpy", object())
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
+    one_blas_thread()
+    assert "OPENBLAS_NUM_THREADS" not in os.environ
 
 
 def test_the_static_engine_kinds_are_the_engines_own():
