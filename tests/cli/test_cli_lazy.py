@@ -118,6 +118,21 @@ def test_a_wmod_nonblocking_check_loads_only_the_waters_reader(tmp_path):
     assert not NOT_FOR_A_WMOD_CHECK & loaded, sorted(NOT_FOR_A_WMOD_CHECK & loaded)
 
 
+def test_a_plain_property_file_loads_no_mission_layer(tmp_path):
+    """``verifier check`` of product checks: the input-file list needs the mission layer for mission checks only."""
+    props = tmp_path / "small.toml"
+    model = ROOT / "models" / "waters" / "simple" / "small_factory_2.wmod"
+    props.write_text(f'model = "{model.as_posix()}"\n\n[[check]]\nname = "nb"\nkind = "nonblocking"\n\n'
+                     '[[check]]\nname = "ctrl"\nkind = "controllable"\n')
+    loaded = _modules_after(["check", str(props), "-q"], tmp_path)
+    assert "verifier.explicit.controllability" in loaded  # (the checks did run)
+    assert not {"pysat", "scipy", "networkx"} & _tops(loaded)
+    heavy = {m for m in loaded if m.startswith(("verifier.mission", "verifier.checks.mission", "verifier.sat",
+                                                 "verifier.formats.policy", "verifier.formats.mission"))}
+    assert not heavy, sorted(heavy)
+    assert not (NOT_FOR_A_WMOD_CHECK - {"verifier.explicit.controllability"}) & loaded
+
+
 def test_the_other_readers_load_when_their_format_is_read():
     """The lazy table still reads and writes every format (the sniffers are the readers' own names)."""
     from verifier.formats import cif, faudes, io, sniff, tct, umdes

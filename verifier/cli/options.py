@@ -114,14 +114,23 @@ def markdown_mode(markdown: Path | None, markdown_append: Path | None) -> tuple[
 
 
 def spec_inputs(specs) -> list[tuple[str, Path]]:
-    """The input files of check specifications: each model and each file option (policy, mission, ...)."""
-    from ..mission.setup import check_input_files
+    """The input files of check specifications: each model and each file option (policy, mission, ...).
+
+    The mission layer (30-40 ms of imports) is loaded for a mission check only: for a check of
+    another kind, :func:`verifier.mission.setup.check_input_files` is the spec's own file options.
+    """
+    from ..formats.properties import MISSION_KIND_KEYS
 
     out = []
     for sp in specs:
         out.append(("model", Path(sp.model)))
         try:
-            files = check_input_files(sp)
+            if sp.kind in MISSION_KIND_KEYS:
+                from ..mission.setup import check_input_files
+
+                files = check_input_files(sp)
+            else:
+                files = sp.input_files()
         except (AttributeError, TypeError, ValueError):
             files = {}
         out += [(role, Path(p)) for role, p in files.items()]
