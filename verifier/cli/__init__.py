@@ -54,7 +54,6 @@ import os
 import signal
 import sys
 import threading
-import traceback
 
 import click
 
@@ -89,6 +88,13 @@ _INTERRUPTED = threading.Event()
 def _on_sigint(signum, frame):
     _INTERRUPTED.set()
     raise KeyboardInterrupt
+
+
+def _print_traceback() -> None:
+    """The traceback of the exception being handled, on stderr (``--debug``)."""
+    import traceback  # only with --debug: not loaded at start-up
+
+    traceback.print_exc(file=sys.stderr)
 
 
 def _debug(ctx) -> bool:
@@ -274,7 +280,7 @@ class _Group(LazyGroup):
         except BrokenPipeError:  # the reader went away (``verifier ... | head``): quietly, as SIGPIPE would
             _quiet_stdout()
             if debug:
-                traceback.print_exc(file=sys.stderr)
+                _print_traceback()
             sys.exit(EXIT_BROKEN_PIPE)
         except OSError as exc:
             self._fail(debug, _os_error(exc), EXIT_ERROR)
@@ -296,7 +302,7 @@ class _Group(LazyGroup):
     @staticmethod
     def _fail(debug: bool, line: str, code: int):
         if debug:
-            traceback.print_exc(file=sys.stderr)
+            _print_traceback()
         try:
             click.echo(line, err=True)
         except OSError:
@@ -338,6 +344,21 @@ def main(debug):
     """
 
 
+def one_blas_thread() -> None:
+    """``OPENBLAS_NUM_THREADS=1`` unless set, if NumPy is not imported yet (the ``verifier`` process only).
+
+    NumPy's wheels load OpenBLAS, which starts a worker thread per core at import; the workers spin
+    for a while before they sleep, and on this project's 2-core machine that was 40-70 ms of CPU of
+    every ``verifier`` run (a third of a 12-state check's start-up, issue 18).  The engines use no
+    floating-point BLAS work worth a second thread (the state index and the products are integer
+    arrays, which NumPy computes without BLAS), so nothing is slower and every result is the same.
+    The setting is inherited by the processes the command starts (bench cases, portfolio engines);
+    a value given by the user is kept.
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def run(argv=None) -> None:
     """The ``verifier`` process (the console script and ``python -m verifier``): :data:`main`, then exit.
 
@@ -347,7 +368,11 @@ def run(argv=None) -> None:
     Ctrl-C during a command's imports would end with -2, not 130.  So the
     interrupted statuses (130, 143) leave through ``os._exit`` once the output
     is flushed; every ``finally`` (temporary files, a cluster) has run by then.
+
+    Before NumPy is imported, the process asks OpenBLAS for one thread
+    (:func:`one_blas_thread`).
     """
+    one_blas_thread()
     try:
         main(args=argv)
     except SystemExit as exc:
