@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -124,7 +125,16 @@ def waters_run(cp: str, path: str, timeout: float):
     cmd = ["java", "-Xmx16g", "-cp", cp, "net.sourceforge.waters.model.analysis.CommandLineTool",
            "Monolithic", "ConflictChecker", "-noout", path]
     sec, cpu, rss, out = timed(cmd, user_env(), timeout)
-    return sec, cpu, rss, out.strip().splitlines()[-1] if out.strip() else ""
+    said = [ln for ln in out.splitlines() if re.search(r"\b(true|false) \(\d+ states", ln)]
+    return sec, cpu, rss, said[0].strip() if said else (out.strip().splitlines() or [""])[-1]
+
+
+def waters_says(line: str) -> tuple[bool | None, int | None]:
+    """(verdict, states) of the Waters result line ``true (1280020 states, 11.821 s)``; None where absent.
+
+    Waters stops its forward search at the first deadlock, so on a blocking model its count is partial."""
+    m = re.search(r"\b(true|false) \((\d+) states", line)
+    return (None, None) if m is None else (m.group(1) == "true", int(m.group(2)))
 
 
 def main() -> int:
@@ -136,16 +146,18 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--counts-only", action="store_true", help="one run per side, compare the documents only")
     ap.add_argument("--waters-classpath", default=None, metavar="CP")
+    ap.add_argument("--extra", action="append", default=[], metavar="ARG",
+                    help="an argument for both verifier sides (repeat), e.g. --extra=--stop-early")
     args = ap.parse_args()
-    todo = [m for name in args.models for m in resolve(name)]
+    todo = [(label, vargs + args.extra) for name in args.models for label, vargs in resolve(name)]
     runs = 1 if args.counts_only else args.runs
     bad = 0
     peer = args.waters_classpath is not None
     for checkout in {args.a, args.b}:
         warm(checkout)
     print("| model | states | transitions | verdict | A s (user) | B s (user) | A/B | B forward s | A MiB | B MiB |"
-          + (" Waters s (user) | Waters MiB | Waters/B wall | Waters/B user |" if peer else ""))
-    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|---:|---:|" if peer else ""))
+          + (" Waters says | Waters s (user) | Waters MiB | Waters/B wall | Waters/B user |" if peer else ""))
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|" + ("---|---:|---:|---:|---:|" if peer else ""))
     for label, vargs in todo:
         side = {"a": [], "b": [], "w": []}  # (wall, cpu, rss[, forward])
         docs: dict[str, set] = {"a": set(), "b": set()}
@@ -154,7 +166,7 @@ def main() -> int:
                 s, c, rss, doc, phases = verifier_run(checkout, vargs, args.timeout)
                 side[key].append((s, c, rss, phases.get("forward", float("nan"))))
                 docs[key].add(json.dumps(doc, sort_keys=True))
-            if peer and len(vargs) == 1:  # (a component selection has no Waters equivalent)
+            if peer and len(vargs) == 1 + len(args.extra):  # (a component selection has no Waters equivalent)
                 s, c, rss, line = waters_run(args.waters_classpath, vargs[0], args.timeout)
                 side["w"].append((s, c, rss, line))
         doc = json.loads(next(iter(docs["b"])))
@@ -169,10 +181,16 @@ def main() -> int:
                f"| {a:.2f} ({ac:.2f}) | {b:.2f} ({bc:.2f}) | {a / b:.2f}x | {fwd:.2f} | {peak['a']} | {peak['b']} |")
         if peer and side["w"]:
             w, wc = med["w"]
-            row += f" {w:.2f} ({wc:.2f}) | {peak['w']} | {w / b:.1f}x | {wc / bc:.1f}x |"
+            says = waters_says(side["w"][-1][3])
+            if says[0] is not None and says[0] != (doc.get("verdict") == "pass"):
+                bad += 1
+                print(f"VERDICT MISMATCH {label}: Waters {side['w'][-1][3]!r}, verifier {doc.get('verdict')}", file=sys.stderr)
+            row += (f" {'-' if says[0] is None else ('true' if says[0] else 'false')}"
+                    f"{'' if says[1] is None else f', {says[1]:,} states'} | {w:.2f} ({wc:.2f}) | {peak['w']} "
+                    f"| {w / b:.1f}x | {wc / bc:.1f}x |")
             print(f"  waters {label}: {side['w'][-1][3]}", file=sys.stderr)
         elif peer:
-            row += " - | - | - | - |"
+            row += " - | - | - | - | - |"
         print(row, flush=True)
     if bad:
         print(f"{bad} model(s) differ", file=sys.stderr)

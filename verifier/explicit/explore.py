@@ -76,8 +76,9 @@ CHUNK = 1 << 18
 # kernels win back at about 0.65 us a state (docs/benchmarks.md), i.e. only on searches of ~2 million more states
 KERNEL_AFTER = 1 << 21
 #: ... or from the layer where it has generated this many transitions (the cost of a search is in its
-#: transitions as much as in its states) ...
-KERNEL_AFTER_TRANSITIONS = 1 << 24
+#: transitions as much as in its states; at 2^24 the AUV plant, 22.3 million transitions, turned to the
+#: kernels too late to win back their loading: 1.60 -> 1.83 s user) ...
+KERNEL_AFTER_TRANSITIONS = 1 << 25
 #: ... or, on a product of at least MANY_EVENTS events, this many: the numpy path makes a few passes per
 #: event and chunk, so its cost grows with the alphabet (profisafe_i4host_efa, 733 events: 0.5 million
 #: states and 35 million transitions, 8 s of numpy passes against 3 s with the kernels, loading included;
