@@ -36,8 +36,10 @@ from ..errors import ReplayError
 from ..result import Counterexample, Trace
 
 #: a livelock's closure up to this many states is searched by the plain depth-first search (faster than
-#: numpy's passes on a few states); a larger one again by layers (:mod:`verifier.model.closure`)
-DFS_STATES = 4096
+#: numpy's passes on a few states); a larger one again by layers (:mod:`verifier.model.closure`).  The
+#: depth-first search costs a step per event and participant: on koordwsp_block (130 events) 4,096
+#: states of it took 0.3 s, the layered search of all 169,000 behind the livelock 0.25 s
+DFS_STATES = 256
 
 __all__ = ["ReplayError", "replay", "check_counterexample", "Confirmation"]
 
