@@ -149,7 +149,7 @@ def main() -> int:
     ap.add_argument("--extra", action="append", default=[], metavar="ARG",
                     help="an argument for both verifier sides (repeat), e.g. --extra=--stop-early")
     args = ap.parse_args()
-    todo = [(label, vargs + args.extra) for name in args.models for label, vargs in resolve(name)]
+    todo = [m for name in args.models for m in resolve(name)]
     runs = 1 if args.counts_only else args.runs
     bad = 0
     peer = args.waters_classpath is not None
@@ -163,10 +163,10 @@ def main() -> int:
         docs: dict[str, set] = {"a": set(), "b": set()}
         for _ in range(runs):
             for key, checkout in (("a", args.a), ("b", args.b)):
-                s, c, rss, doc, phases = verifier_run(checkout, vargs, args.timeout)
+                s, c, rss, doc, phases = verifier_run(checkout, vargs + args.extra, args.timeout)
                 side[key].append((s, c, rss, phases.get("forward", float("nan"))))
                 docs[key].add(json.dumps(doc, sort_keys=True))
-            if peer and len(vargs) == 1 + len(args.extra):  # (a component selection has no Waters equivalent)
+            if peer and len(vargs) == 1:  # (a component selection has no Waters equivalent)
                 s, c, rss, line = waters_run(args.waters_classpath, vargs[0], args.timeout)
                 side["w"].append((s, c, rss, line))
         doc = json.loads(next(iter(docs["b"])))

@@ -61,3 +61,13 @@ def write_case(tmp: Path, *, with_buffer: bool = True, name: str = "small.wmod")
     pp = tmp / "props" / "small.toml"
     pp.write_text(PROPS.format(model=f"../models/{name}"))
     return mp, pp
+
+
+def chain(n: int, marked: str) -> Automaton:
+    """A line 0 -a-> 1 -a-> ... -a-> n-1, a self-loop b everywhere; ``marked``: 'first' or 'last'
+    (the livelock searches' hand examples: tests/model/test_meet.py, test_closure.py, tests/bdd/test_settle.py)."""
+    a, b = Event("a"), Event("b")
+    states = [str(i) for i in range(n)]
+    trans = [(str(i), "a", str(i + 1)) for i in range(n - 1)] + [(s, "b", s) for s in states]
+    return Automaton.from_transitions("L", ComponentKind.PLANT, [a, b], states, "0", trans,
+                                      marked=[states[0] if marked == "first" else states[-1]])

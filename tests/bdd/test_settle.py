@@ -17,10 +17,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from verifier.bdd.settle import marked_reachable
-from verifier.model.automaton import Automaton, ComponentKind, Event
 from verifier.problem import Bounds
 
 import reference as ref
+from small_models import chain
 from strategies import models
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -52,30 +52,22 @@ def test_equals_the_reference_on_every_reachable_state(model):
         assert marked_reachable(comps, state).reachable is (names in co)
 
 
-def _chain(n: int, marked: str):
-    """A line 0 -a-> 1 -a-> ... -a-> n-1, a self-loop b everywhere; ``marked``: 'first' or 'last'."""
-    a, b = Event("a"), Event("b")
-    states = [str(i) for i in range(n)]
-    trans = [(str(i), "a", str(i + 1)) for i in range(n - 1)] + [(s, "b", s) for s in states]
-    return Automaton.from_transitions("L", ComponentKind.PLANT, [a, b], states, "0", trans,
-                                      marked=[states[0] if marked == "first" else states[-1]])
-
 
 def test_the_two_sets_meet_when_the_marked_state_is_ahead():
-    s = marked_reachable([_chain(16, "last")], (0,))
+    s = marked_reachable([chain(16, "last")], (0,))
     assert s.reachable is True and s.direction == "meet"
 
 
 def test_a_closed_forward_set_without_marking_decides():
     # from 15 (the end of the line) nothing but the self-loop: the forward set is complete at once
-    s = marked_reachable([_chain(16, "first")], (15,))
+    s = marked_reachable([chain(16, "first")], (15,))
     assert s.reachable is False and s.direction == "forward"
 
 
 def test_a_closed_backward_set_without_the_state_decides():
     # marked 0 is reached by nothing: the backward set {0} is complete after one sweep, while
     # the forward set from 1 grows for 14 sweeps
-    s = marked_reachable([_chain(16, "first")], (1,))
+    s = marked_reachable([chain(16, "first")], (1,))
     assert s.reachable is False and s.direction == "backward"
 
 
@@ -84,7 +76,7 @@ def test_a_closed_backward_set_without_the_state_decides():
     (Bounds(max_states=1), None, "state limit"),
 ])
 def test_a_bound_leaves_it_undecided(bounds, max_nodes, why):
-    s = marked_reachable([_chain(16, "first")], (1,), bounds, max_nodes=max_nodes)
+    s = marked_reachable([chain(16, "first")], (1,), bounds, max_nodes=max_nodes)
     assert s.reachable is None and why in s.reason
 
 
@@ -93,10 +85,10 @@ def test_the_deadline_leaves_it_undecided(monkeypatch):
 
     clock = iter(range(0, 10**6, 1000))  # every reading of the clock 1000 s later
     monkeypatch.setattr(engine.time, "monotonic", lambda: float(next(clock)))
-    s = marked_reachable([_chain(16, "first")], (1,), Bounds(timeout=10))
+    s = marked_reachable([chain(16, "first")], (1,), Bounds(timeout=10))
     assert s.reachable is None and "time limit" in s.reason
 
 
 def test_a_bad_state_is_refused():
     with pytest.raises(ValueError):
-        marked_reachable([_chain(4, "first")], (4,))
+        marked_reachable([chain(4, "first")], (4,))

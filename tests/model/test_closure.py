@@ -9,6 +9,7 @@ true answer, never a wrong one; the reference checker switches to it past its sm
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -17,6 +18,7 @@ from verifier.model.automaton import Automaton, ComponentKind, Event
 from verifier.model.closure import reaches_marked
 
 import reference as ref
+from small_models import chain
 from strategies import models
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -32,13 +34,10 @@ def _reference(components, state) -> bool:
 def test_equals_the_reference_from_any_state(model, data, keys, slice_rows):
     comps = model.components
     state = tuple(data.draw(st.integers(0, a.n_states - 1), label=a.name) for a in comps)
-    old_bits, old_slice = closure._KEY_BITS, closure.SLICE
-    try:
-        closure._KEY_BITS = 62 if keys == "int" else 0  # 0: every product is "too large", rows are keyed by bytes
-        closure.SLICE = slice_rows
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(closure, "KEY_BITS", 62 if keys == "int" else 0)  # 0: every product is "too large": row bytes
+        mp.setattr(closure, "SLICE", slice_rows)
         got = reaches_marked(comps, state, 10**6)
-    finally:
-        closure._KEY_BITS, closure.SLICE = old_bits, old_slice
     assert got is _reference(comps, state)
 
 
@@ -51,21 +50,13 @@ def test_a_bound_gives_none_or_the_truth(model, data, bound):
     assert got is None or got is _reference(comps, state)
 
 
-def _chain(n: int, marked: str):
-    """A line 0 -a-> 1 -a-> ... -a-> n-1, a self-loop b everywhere; ``marked``: 'first' or 'last'."""
-    a, b = Event("a"), Event("b")
-    states = [str(i) for i in range(n)]
-    trans = [(str(i), "a", str(i + 1)) for i in range(n - 1)] + [(s, "b", s) for s in states]
-    return Automaton.from_transitions("L", ComponentKind.PLANT, [a, b], states, "0", trans,
-                                      marked=[states[0] if marked == "first" else states[-1]])
-
 
 def test_the_bounds():
-    line = [_chain(40, "last")]
+    line = [chain(40, "last")]
     assert reaches_marked(line, (0,), 100) is True
     assert reaches_marked(line, (0,), 10) is None  # 40 states to the marked one
     assert reaches_marked(line, (0,), 100, deadline=0.0) is None
-    assert reaches_marked([_chain(40, "first")], (5,), 100) is False  # 35 states searched, none marked
+    assert reaches_marked([chain(40, "first")], (5,), 100) is False  # 35 states searched, none marked
 
 
 def test_a_product_beyond_62_bits_is_keyed_by_rows():
@@ -73,7 +64,7 @@ def test_a_product_beyond_62_bits_is_keyed_by_rows():
     go = Event("go")
     parts = [Automaton.from_transitions(f"C{i}", ComponentKind.PLANT, [go], ["0", "1"], "0", [("0", "go", "1")],
                                         marked=["1"] if i else ["0"]) for i in range(70)]
-    assert closure._Keys([2] * 70).strides is None
+    assert closure.RowKeys([2] * 70).strides is None
     assert reaches_marked(parts, [0] * 70, 10) is False  # C0 leaves its only marked state
 
 
@@ -91,11 +82,11 @@ def test_the_reference_checker_searches_a_big_closure_by_layers(monkeypatch):
 
     monkeypatch.setattr(closure, "reaches_marked", spy)
     monkeypatch.setattr(trace, "DFS_STATES", 5)
-    line = _chain(40, "first")
+    line = chain(40, "first")
     t = Trace(("L",), ("0",), (Step("a", ("1",)),))
     conf = trace.check_counterexample(Counterexample("livelock", t), [line], max_states=1000)
     assert conf.ok and calls == [1000]
-    good = _chain(40, "last")
+    good = chain(40, "last")
     conf = trace.check_counterexample(Counterexample("livelock", t), [good], max_states=1000)
     assert not conf.ok and not conf.undecided and "reachable" in conf.message
 

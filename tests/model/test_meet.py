@@ -12,10 +12,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from verifier.model.automaton import Automaton, ComponentKind, Event
 from verifier.model.meet import marked_reachable, marked_reachable_local
 
 import reference as ref
+from small_models import chain
 from strategies import models
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -74,38 +74,30 @@ def test_a_subsystem_confirms_a_claim_on_a_grown_line():
     assert m.reachable is False and "subsystem" in m.reason, m.reason
 
 
-def _chain(n: int, marked: str):
-    """A line 0 -a-> 1 -a-> ... -a-> n-1, a self-loop b everywhere; ``marked``: 'first' or 'last'."""
-    a, b = Event("a"), Event("b")
-    states = [str(i) for i in range(n)]
-    trans = [(str(i), "a", str(i + 1)) for i in range(n - 1)] + [(s, "b", s) for s in states]
-    return Automaton.from_transitions("L", ComponentKind.PLANT, [a, b], states, "0", trans,
-                                      marked=[states[0] if marked == "first" else states[-1]])
-
 
 def test_the_two_searches_meet_when_the_marked_state_is_ahead():
-    m = marked_reachable([_chain(16, "last")], (0,))
+    m = marked_reachable([chain(16, "last")], (0,))
     assert m.reachable is True and m.direction == "meet"
 
 
 def test_a_closed_forward_set_without_marking_decides():
-    m = marked_reachable([_chain(16, "first")], (15,))
+    m = marked_reachable([chain(16, "first")], (15,))
     assert m.reachable is False and m.direction == "forward"
 
 
 def test_a_closed_backward_set_without_the_state_decides():
     # marked 0 is reached by nothing: the backward set {0} is complete after one layer
-    m = marked_reachable([_chain(16, "first")], (1,))
+    m = marked_reachable([chain(16, "first")], (1,))
     assert m.reachable is False and m.direction == "backward" and m.backward == 1
 
 
 def test_too_many_marked_states_leave_the_forward_side_alone():
-    m = marked_reachable([_chain(16, "first")], (1,), max_states=1)
+    m = marked_reachable([chain(16, "first")], (1,), max_states=1)
     assert m.reachable is None and "states" in m.reason
 
 
 def test_the_state_bound_and_the_deadline_leave_it_undecided():
-    line = [_chain(40, "last")]
+    line = [chain(40, "last")]
     # from 0 the two sides meet after 20 layers each, 40 states
     assert marked_reachable(line, (0,)).reachable is True
     m = marked_reachable(line, (0,), max_states=10)
@@ -116,4 +108,4 @@ def test_the_state_bound_and_the_deadline_leave_it_undecided():
 
 def test_a_bad_state_is_refused():
     with pytest.raises(ValueError):
-        marked_reachable([_chain(4, "first")], (4,))
+        marked_reachable([chain(4, "first")], (4,))

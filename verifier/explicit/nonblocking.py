@@ -49,17 +49,14 @@ from ..result import ENUMERATED, Counterexample, Result, Verdict
 __all__ = ["check_nonblocking", "blocking_counterexample", "deadlocks"]
 
 
-def blocking_counterexample(space, blocking: np.ndarray, *, counted: bool = True) -> Counterexample:
-    """The shortest trace to a blocking state, classified as deadlock or livelock.
-
-    ``counted=False``: ``blocking`` holds only the states found so far (a search stopped early), so
-    ``extra["blocking_states"]`` is left out."""
+def blocking_counterexample(space, s: int, n_block: int | None) -> Counterexample:
+    """The trace to blocking state ``s`` (the least blocking id: a shortest trace), classified as deadlock
+    or livelock; ``n_block`` is the number of blocking states, None where not all are known (a search
+    stopped early), and then ``extra["blocking_states"]`` is left out."""
     sp = space.product
-    s = int(np.flatnonzero(blocking)[0])
     row = space.local[s]
     enabled = sp.enabled_events(row)
     trace = space.trace(s)
-    n_block = int(np.count_nonzero(blocking))
     if not enabled:
         kind = "deadlock"
         msg = f"deadlock after {len(trace)} events: no event is enabled and the state is not marked"
@@ -77,7 +74,7 @@ def blocking_counterexample(space, blocking: np.ndarray, *, counted: bool = True
         trace,
         message=msg,
         extra={
-            **({"blocking_states": n_block} if counted else {}),
+            **({} if n_block is None else {"blocking_states": n_block}),
             "enabled": [sp.events[j].name for j in enabled],
             "unmarked_components": unmarked,
         },
@@ -149,9 +146,7 @@ def check_nonblocking(
     space = explore(sp, record_edges="reverse", limits=limits, progress=progress, phase="forward",
                     predicate=deadlocks(sp) if stop_early else None, stop_at_violation=stop_early)
     if stop_early and space.bad.size:
-        first = np.zeros(space.n_states, dtype=bool)
-        first[int(space.bad.min())] = True  # (the least id: a state of the least depth)
-        cex = blocking_counterexample(space, first, counted=False)
+        cex = blocking_counterexample(space, int(space.bad.min()), None)  # (the least id: of the least depth)
         return Result(Verdict.FAIL, space.n_states, space.n_transitions, time.monotonic() - t0, cex,
                       details={"stopped_early": "at the first BFS layer with a deadlock"}, depth=space.depth,
                       counted=False)
@@ -174,7 +169,7 @@ def check_nonblocking(
     if not blocking.any():
         return Result(Verdict.PASS, space.n_states, space.n_transitions, time.monotonic() - t0, details=details,
                       depth=space.depth, proof=ENUMERATED)
-    cex = blocking_counterexample(space, blocking)
+    cex = blocking_counterexample(space, int(np.flatnonzero(blocking)[0]), int(np.count_nonzero(blocking)))
     details["blocking_states"] = cex.extra["blocking_states"]
     return Result(Verdict.FAIL, space.n_states, space.n_transitions, time.monotonic() - t0, cex, details=details,
                   depth=space.depth)

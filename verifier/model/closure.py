@@ -52,12 +52,13 @@ import numpy as np
 
 from .automaton import Automaton
 
-__all__ = ["reaches_marked", "SLICE"]
+__all__ = ["reaches_marked", "RowKeys", "KEY_BITS", "SLICE"]
 
 #: rows of a layer expanded at once (bounds the successor rows held: events x SLICE)
 SLICE = 1 << 16
 
-_KEY_BITS = 62
+#: a product of fewer than 2^KEY_BITS states is keyed by one int64 per state, a larger one by the rows' bytes
+KEY_BITS = 62
 
 
 def _moves(comps: Sequence[Automaton]) -> list[list[tuple[int, int]]]:
@@ -69,7 +70,7 @@ def _moves(comps: Sequence[Automaton]) -> list[list[tuple[int, int]]]:
     return list(moves.values())
 
 
-class _Keys:
+class RowKeys:
     """Rows of local states to comparable keys: a mixed-radix int64, or the row's bytes."""
 
     def __init__(self, sizes: list[int]):
@@ -77,7 +78,7 @@ class _Keys:
         for s in sizes:
             space *= max(s, 1)
         self.k = len(sizes)
-        if space < (1 << _KEY_BITS):
+        if space < (1 << KEY_BITS):
             strides, acc = [], 1
             for s in sizes:
                 strides.append(acc)
@@ -115,6 +116,14 @@ def _successors(rows: np.ndarray, comps: Sequence[Automaton], moves) -> np.ndarr
     return np.concatenate(out)
 
 
+def _any_marked(rows: np.ndarray, marked: list[np.ndarray]) -> bool:
+    """Whether some row is marked in every component."""
+    hit = np.ones(rows.shape[0], dtype=bool)
+    for i, m in enumerate(marked):
+        hit &= m[rows[:, i]]
+    return bool(hit.any())
+
+
 def reaches_marked(components: Sequence[Automaton], state: Sequence[int], max_states: int,
                    deadline: float | None = None) -> bool | None:
     """Whether a state marked in every component is reachable from ``state`` in the product of ``components``.
@@ -145,16 +154,13 @@ def reaches_marked(components: Sequence[Automaton], state: Sequence[int], max_st
     comps = list(components)
     moves = _moves(comps)
     marked = [np.asarray(a.marked, dtype=bool) for a in comps]
-    keys = _Keys([a.n_states for a in comps])
+    keys = RowKeys([a.n_states for a in comps])
     layer = np.array([list(state)], dtype=np.int32).reshape(1, len(comps))
     seen = keys(layer)
     while layer.shape[0]:
         if deadline is not None and time.monotonic() > deadline:
             return None
-        hit = np.ones(layer.shape[0], dtype=bool)
-        for i, m in enumerate(marked):
-            hit &= m[layer[:, i]]
-        if hit.any():
+        if _any_marked(layer, marked):
             return True
         fresh_rows = []
         for lo in range(0, layer.shape[0], SLICE):
@@ -170,12 +176,8 @@ def reaches_marked(components: Sequence[Automaton], state: Sequence[int], max_st
             if new.size == 0:
                 continue
             if seen.shape[0] + new.size > max_states:
-                # (the rows within the bound could still be marked: look before giving up)
-                rows = rows[first[new]]
-                hit = np.ones(rows.shape[0], dtype=bool)
-                for i, m in enumerate(marked):
-                    hit &= m[rows[:, i]]
-                return True if hit.any() else None
+                # (the new states are reachable all the same: a marked one among them still answers)
+                return True if _any_marked(rows[first[new]], marked) else None
             fresh_rows.append(rows[first[new]])
             seen = np.sort(np.concatenate([seen, k[new]]), kind="stable")
         if not fresh_rows:
